@@ -1,0 +1,31 @@
+// What the subcommands share: exit codes, message output and the JSON shape of a model.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "voxnorm/error.hpp"
+#include "voxnorm/model_file.hpp"
+
+namespace voxnorm::cli {
+
+// Documented in --help and README.
+enum ExitCode : int { exit_ok = 0, exit_usage = 1, exit_bad_input = 2, exit_write_failed = 3 };
+
+// Human messages and warnings go to stderr; stdout carries results only.
+void print_warnings(const ModelFile& file);
+void print_error(const Error& error);
+int exit_code_for(const Error& error);
+
+// Where an error of one input leaves a run of several: the worst code wins (3 over 2).
+inline int combine(int so_far, int code) { return so_far > code ? so_far : code; }
+
+nlohmann::json warnings_json(const std::vector<Warning>& warnings);
+
+// Each registers its subcommand; running it (after a successful parse) stores its exit code.
+void add_info(CLI::App& app, int& exit_code);
+void add_convert(CLI::App& app, int& exit_code);
+
+}  // namespace voxnorm::cli

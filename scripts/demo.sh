@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The README demo: builds voxnorm, writes the bundled example model, and runs the main commands.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+"$root/scripts/install-deps.sh"
+dir=$("$root/scripts/build.sh")
+out="$root/build/demo"
+mkdir -p "$out"
+"$dir/apps/voxnorm/voxnorm-example" "$out/tank.vxl"
+set -x
+"$dir/apps/voxnorm/voxnorm" info "$out/tank.vxl"
+"$dir/apps/voxnorm/voxnorm" convert "$out/tank.vxl" -o "$out/tank-copy.vxl" --force
+cmp "$out/tank.vxl" "$out/tank-copy.vxl" && cmp "$out/tank.hva" "$out/tank-copy.hva"

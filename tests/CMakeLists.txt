@@ -1,0 +1,37 @@
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+# Real models and tables live beside the repository in ../shared/data; tests that need them skip
+# (reported as skipped by ctest) when it is absent. VOXNORM_SHARED_DATA overrides the location.
+set(VOXNORM_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Shared test data folder")
+
+function(voxnorm_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE voxnorm voxnorm_flags GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    VOXNORM_SHARED_DATA_DEFAULT="${VOXNORM_SHARED_DATA_DIR}"
+    VOXNORM_CLI_PATH="$<TARGET_FILE:voxnorm_cli>"
+    VOXNORM_EXAMPLE_PATH="$<TARGET_FILE:voxnorm_example>")
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+endfunction()
+
+voxnorm_test(formats_test formats_test.cpp)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.cpp)
+  voxnorm_test(bad_input_test bad_input_test.cpp)
+endif()
+voxnorm_test(corpus_test corpus_test.cpp)
+voxnorm_test(normal_table_test normal_table_test.cpp)
+voxnorm_test(files_test files_test.cpp)
+voxnorm_test(cli_test cli_test.cpp)
+add_dependencies(cli_test voxnorm_cli voxnorm_example)
+find_package(nlohmann_json CONFIG REQUIRED)
+target_link_libraries(cli_test PRIVATE nlohmann_json::nlohmann_json)
+
+# find_package(voxnorm) from an installed tree (skipped under sanitizers: the consumer would need
+# the same runtime flags).
+if(NOT VOXNORM_SANITIZE)
+  add_test(NAME Package.FindPackageAfterInstall
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+endif()

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The README demo: builds voxnorm, writes the bundled example model, and runs the main commands.
+# The README demo: builds voxnorm, writes the bundled example model (all normals 0), and runs
+# info, convert and normals on it.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/install-deps.sh"
@@ -11,3 +12,5 @@ set -x
 "$dir/apps/voxnorm/voxnorm" info "$out/tank.vxl"
 "$dir/apps/voxnorm/voxnorm" convert "$out/tank.vxl" -o "$out/tank-copy.vxl" --force
 cmp "$out/tank.vxl" "$out/tank-copy.vxl" && cmp "$out/tank.hva" "$out/tank-copy.hva"
+"$dir/apps/voxnorm/voxnorm" normals "$out/tank.vxl" -o "$out/tank-normals.vxl" --force --json
+"$dir/apps/voxnorm/voxnorm" info "$out/tank-normals.vxl"

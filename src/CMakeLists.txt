@@ -7,6 +7,9 @@ add_library(voxnorm STATIC
   io/model_file.cpp
   palette/normal_table.cpp
   shapes/shapes.cpp
+  surface/surface.cpp
+  normals/estimate.cpp
+  normals/tangent.cpp
 )
 add_library(voxnorm::voxnorm ALIAS voxnorm)
 target_include_directories(voxnorm PUBLIC

@@ -24,10 +24,16 @@ endif()
 voxnorm_test(corpus_test corpus_test.cpp)
 voxnorm_test(normal_table_test normal_table_test.cpp)
 voxnorm_test(files_test files_test.cpp)
+voxnorm_test(surface_test surface_test.cpp)
+voxnorm_test(tangent_test tangent_test.cpp)
+target_include_directories(tangent_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 voxnorm_test(cli_test cli_test.cpp)
-add_dependencies(cli_test voxnorm_cli voxnorm_example)
+voxnorm_test(normals_cli_test normals_cli_test.cpp)
 find_package(nlohmann_json CONFIG REQUIRED)
-target_link_libraries(cli_test PRIVATE nlohmann_json::nlohmann_json)
+foreach(t cli_test normals_cli_test)
+  add_dependencies(${t} voxnorm_cli voxnorm_example)
+  target_link_libraries(${t} PRIVATE nlohmann_json::nlohmann_json)
+endforeach()
 
 # find_package(voxnorm) from an installed tree (skipped under sanitizers: the consumer would need
 # the same runtime flags).

@@ -5,6 +5,7 @@ add_executable(voxnorm_cli
   cli_common.cpp
   cmd_info.cpp
   cmd_convert.cpp
+  cmd_normals.cpp
 )
 set_target_properties(voxnorm_cli PROPERTIES OUTPUT_NAME voxnorm)
 target_link_libraries(voxnorm_cli PRIVATE voxnorm CLI11::CLI11 nlohmann_json::nlohmann_json voxnorm_flags)

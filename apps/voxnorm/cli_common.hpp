@@ -27,5 +27,6 @@ nlohmann::json warnings_json(const std::vector<Warning>& warnings);
 // Each registers its subcommand; running it (after a successful parse) stores its exit code.
 void add_info(CLI::App& app, int& exit_code);
 void add_convert(CLI::App& app, int& exit_code);
+void add_normals(CLI::App& app, int& exit_code);
 
 }  // namespace voxnorm::cli

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   int exit_code = exit_ok;
   add_info(app, exit_code);
   add_convert(app, exit_code);
+  add_normals(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

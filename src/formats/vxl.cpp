@@ -29,7 +29,8 @@ std::string describe_other_format(std::span<const std::uint8_t> bytes) {
 
 void check_magic(const ByteReader& in, std::span<const std::uint8_t> bytes) {
   const std::size_t n = std::min<std::size_t>(bytes.size(), sizeof vxl_magic);
-  if (std::memcmp(bytes.data(), vxl_magic, n) != 0) {
+  // An empty span may have a null data(), which memcmp must not get even for 0 bytes.
+  if (n > 0 && std::memcmp(bytes.data(), vxl_magic, n) != 0) {
     in.fail(std::nullopt, {}, 0,
             "not a Westwood VXL model: it does not start with \"Voxel Animation\"" +
                 describe_other_format(bytes));
@@ -225,8 +226,20 @@ Model read_vxl(std::span<const std::uint8_t> bytes, const std::string& source,
     check_in_body(span_start_off, list_bytes, t, "the span_start list");
     check_in_body(span_end_off, list_bytes, t + 4, "the span_end list");
     check_in_body(span_data_off, 0, t + 8, "the span data");
-    placements.push_back({span_start_off, span_start_off + list_bytes, i});
-    placements.push_back({span_end_off, span_end_off + list_bytes, i});
+    // Distinct sections must not share span lists: that is what keeps memory proportional to the
+    // file, so it is checked before this section's grid is allocated (pairwise: 2·512 lists at most).
+    const SectionPlacement lists[2] = {{span_start_off, span_start_off + list_bytes, i},
+                                       {span_end_off, span_end_off + list_bytes, i}};
+    for (const SectionPlacement& list : lists) {
+      for (const SectionPlacement& earlier : placements) {
+        if (list.lists_begin < earlier.lists_end && earlier.lists_begin < list.lists_end) {
+          ctx.fail(body_start + list.lists_begin, "the span lists of this section overlap those of section " +
+                                                      std::to_string(earlier.index));
+        }
+      }
+    }
+    placements.push_back(lists[0]);
+    placements.push_back(lists[1]);
 
     s.grid = VoxelGrid(xs, ys, zs);
     read_columns(ctx, body_start, tailers_start, body_start + span_start_off, body_start + span_end_off,
@@ -234,17 +247,6 @@ Model read_vxl(std::span<const std::uint8_t> bytes, const std::string& source,
     if (s.normal_type != 2 && s.normal_type != 4) {
       ctx.warn(t + 91, "unknown normal table type " + std::to_string(s.normal_type) +
                            " (2 = Tiberian Sun, 4 = Red Alert 2)");
-    }
-  }
-  // Distinct sections must not share span lists: that is what keeps memory proportional to the file.
-  std::sort(placements.begin(), placements.end(),
-            [](const SectionPlacement& a, const SectionPlacement& b) { return a.lists_begin < b.lists_begin; });
-  for (std::size_t k = 1; k < placements.size(); ++k) {
-    const auto& a = placements[k - 1];
-    const auto& b = placements[k];
-    if (a.index != b.index && b.lists_begin < a.lists_end) {
-      in.fail(b.index, model.sections[b.index].name(), body_start + b.lists_begin,
-              "the span lists of this section overlap those of section " + std::to_string(a.index));
     }
   }
   return model;

@@ -1,0 +1,52 @@
+// Estimating a unit outward normal per surface voxel, and writing them into a section as table
+// indices. Each method lives in its own file under src/normals/.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "voxnorm/model.hpp"
+#include "voxnorm/normal_table.hpp"
+#include "voxnorm/surface.hpp"
+
+namespace voxnorm {
+
+enum class NormalMethod {
+  tangent,  // the paper's tangent-plane heuristic (Voxel Section Editor III), faithful
+};
+
+std::optional<NormalMethod> parse_normal_method(std::string_view name);
+const char* normal_method_name(NormalMethod method);
+// All methods, in the order --help and the evaluation list them.
+std::span<const NormalMethod> all_normal_methods();
+
+struct NormalOptions {
+  NormalMethod method = NormalMethod::tangent;
+  double radius = 3.54;  // neighbourhood radius in voxels (VXLSE "RA2 range"; its TS preset is 1.7)
+  ShellPolicy shell = ShellPolicy::shell26;
+  unsigned threads = 0;  // 0: all cores. The result does not depend on it.
+};
+
+// Unit outward normals for `voxels` (section coordinates) of the analysed section. Every method
+// returns a unit vector for every voxel (degenerate neighbourhoods use documented fallbacks).
+std::vector<Vec3> estimate_normals(const Surface& surface, std::span<const std::array<int, 3>> voxels,
+                                   const NormalOptions& options);
+
+struct SectionNormalStats {
+  std::size_t voxels = 0;          // solid voxels of the section
+  std::size_t surface_voxels = 0;  // voxels in the shell (those that receive normals)
+  std::size_t recomputed = 0;      // voxels whose normal was estimated
+  std::size_t changed = 0;         // voxels whose stored index differs afterwards
+};
+
+// Recomputes the normals of a section and stores them as indices of `table` (which becomes the
+// section's table type). Shell voxels are recomputed (with `only_missing`, only those whose index
+// is 0 or invalid). Other voxels keep their direction: re-snapped when the table changes,
+// estimated when their index has no direction, so every index written is valid.
+SectionNormalStats recompute_section_normals(Section& section, const NormalTable& table,
+                                             const NormalOptions& options, bool only_missing);
+
+}  // namespace voxnorm

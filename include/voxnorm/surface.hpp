@@ -1,0 +1,46 @@
+// Which voxels are on the surface (paper §2.2): the outside is flood-filled from a corner of a
+// padded grid; empty cells it does not reach are enclosed cavities and count as interior.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "voxnorm/model.hpp"
+
+namespace voxnorm {
+
+// Which solid voxels receive a normal.
+enum class ShellPolicy {
+  face,  // voxels with an outside cell among their 6 face neighbours
+  // voxels with an outside cell among their 26 neighbours: also the second layer seen through
+  // diagonal gaps, which shows as "black dots" in game when left without normals (the default)
+  shell26,
+};
+
+class Surface {
+ public:
+  enum Label : std::uint8_t { outside = 0, solid = 1, cavity = 2, shell_flag = 4 };
+
+  Surface(const VoxelGrid& grid, ShellPolicy policy);
+
+  int nx() const { return nx_; }
+  int ny() const { return ny_; }
+  int nz() const { return nz_; }
+  // Solid or enclosed cavity; false outside the section's grid.
+  bool inside(int x, int y, int z) const { return (label(x, y, z) & 3) != outside; }
+  bool outside_cell(int x, int y, int z) const { return (label(x, y, z) & 3) == outside; }
+  bool in_shell(int x, int y, int z) const { return (label(x, y, z) & shell_flag) != 0; }
+  std::uint8_t label(int x, int y, int z) const { return labels_(x + 1, y + 1, z + 1); }
+  // The voxels that receive normals, x fastest then y then z.
+  const std::vector<std::array<int, 3>>& shell() const { return shell_; }
+  std::size_t cavity_cells() const { return cavity_cells_; }
+
+ private:
+  int nx_, ny_, nz_;
+  Grid3<std::uint8_t> labels_;  // the section grid with one outside cell of padding on every side
+  std::vector<std::array<int, 3>> shell_;
+  std::size_t cavity_cells_ = 0;
+};
+
+}  // namespace voxnorm

@@ -1,0 +1,172 @@
+// Method dispatch, threading, the shared sign and fallback rules, and writing normals back.
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include "estimators.hpp"
+
+namespace voxnorm {
+namespace {
+
+constexpr NormalMethod methods[] = {NormalMethod::tangent};
+
+Vec3 normalized_or_zero(const Vec3& v) {
+  const double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  if (n < 1e-12) return {0, 0, 0};
+  return {v[0] / n, v[1] / n, v[2] / n};
+}
+
+// Runs fn(begin, end) over [0, count) split in contiguous blocks, one per thread.
+template <typename Fn>
+void parallel_blocks(std::size_t count, unsigned threads, Fn fn) {
+  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  threads = static_cast<unsigned>(std::min<std::size_t>(threads, std::max<std::size_t>(1, count / 256)));
+  if (threads <= 1) {
+    fn(std::size_t{0}, count);
+    return;
+  }
+  std::vector<std::thread> pool;
+  const std::size_t block = (count + threads - 1) / threads;
+  for (unsigned t = 0; t < threads; ++t) {
+    const std::size_t begin = std::min(count, t * block), end = std::min(count, begin + block);
+    pool.emplace_back([=, &fn] { fn(begin, end); });
+  }
+  for (auto& th : pool) th.join();
+}
+
+}  // namespace
+
+std::optional<NormalMethod> parse_normal_method(std::string_view name) {
+  for (NormalMethod m : methods)
+    if (name == normal_method_name(m)) return m;
+  return std::nullopt;
+}
+
+const char* normal_method_name(NormalMethod method) {
+  switch (method) {
+    case NormalMethod::tangent:
+      return "tangent";
+  }
+  return "?";
+}
+
+std::span<const NormalMethod> all_normal_methods() { return methods; }
+
+namespace detail {
+
+Vec3 local_mass_fallback(const Surface& surface, int x, int y, int z) {
+  Vec3 away{0, 0, 0}, open{0, 0, 0};
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int m = std::abs(dx) + std::abs(dy) + std::abs(dz);
+        if (m == 0) continue;
+        const bool inside = surface.nx() > 0 && x + dx >= 0 && y + dy >= 0 && z + dz >= 0 &&
+                            x + dx < surface.nx() && y + dy < surface.ny() && z + dz < surface.nz() &&
+                            surface.inside(x + dx, y + dy, z + dz);
+        const double w = 1.0 / std::pow(std::sqrt(double(m)), 3);
+        if (inside) {
+          away[0] -= dx * w, away[1] -= dy * w, away[2] -= dz * w;
+        } else if (m == 1) {
+          open[0] += dx, open[1] += dy, open[2] += dz;
+        }
+      }
+  Vec3 n = normalized_or_zero(away);
+  if (n == Vec3{0, 0, 0}) n = normalized_or_zero(open);
+  if (n == Vec3{0, 0, 0}) n = {0, 0, 1};  // no direction at all (isolated voxel): face the sky
+  return n;
+}
+
+Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n) {
+  // VXLSE: 12 unit steps each way from the voxel centre, the cell taken by truncation, each
+  // newly entered cell counted once; solid and enclosed cells count, outside the grid counts 0.
+  constexpr int steps = 12;
+  auto count_along = [&](double sign) {
+    int solids = 0;
+    int last[3] = {x, y, z};
+    for (int s = 1; s <= steps; ++s) {
+      const int cx = static_cast<int>(std::floor(x + 0.5 + sign * s * n[0]));
+      const int cy = static_cast<int>(std::floor(y + 0.5 + sign * s * n[1]));
+      const int cz = static_cast<int>(std::floor(z + 0.5 + sign * s * n[2]));
+      if (cx == last[0] && cy == last[1] && cz == last[2]) continue;
+      last[0] = cx, last[1] = cy, last[2] = cz;
+      if (cx >= 0 && cy >= 0 && cz >= 0 && cx < surface.nx() && cy < surface.ny() && cz < surface.nz() &&
+          surface.inside(cx, cy, cz))
+        ++solids;
+    }
+    return solids;
+  };
+  const int front = count_along(1), back = count_along(-1);
+  bool flip = front > back;
+  if (front == back) {
+    // VXLSE 1.4x breaks ties toward the sky (+z); then +y, +x so the choice is always defined.
+    flip = n[2] < 0 || (n[2] == 0 && (n[1] < 0 || (n[1] == 0 && n[0] < 0)));
+  }
+  if (flip) n = {-n[0], -n[1], -n[2]};
+  return n;
+}
+
+}  // namespace detail
+
+std::vector<Vec3> estimate_normals(const Surface& surface, std::span<const std::array<int, 3>> voxels,
+                                   const NormalOptions& options) {
+  std::vector<Vec3> normals(voxels.size());
+  switch (options.method) {
+    case NormalMethod::tangent: {
+      const detail::TangentPlaneEstimator estimator(surface, options.radius);
+      parallel_blocks(voxels.size(), options.threads, [&](std::size_t begin, std::size_t end) {
+        std::vector<int> scratch;  // one per thread: no allocation per voxel
+        for (std::size_t i = begin; i < end; ++i) {
+          normals[i] = estimator.normal_at(voxels[i][0], voxels[i][1], voxels[i][2], scratch);
+        }
+      });
+      break;
+    }
+  }
+  return normals;
+}
+
+SectionNormalStats recompute_section_normals(Section& section, const NormalTable& table,
+                                             const NormalOptions& options, bool only_missing) {
+  SectionNormalStats stats;
+  const Surface surface(section.grid, options.shell);
+  const NormalTable* old_table = NormalTable::for_type(section.normal_type);
+  const bool table_changes = old_table != &table;
+  stats.surface_voxels = surface.shell().size();
+
+  std::vector<std::array<int, 3>> targets;
+  std::vector<std::array<int, 3>> keep;  // voxels whose existing direction is carried over
+  VoxelGrid& grid = section.grid;
+  for (int z = 0; z < grid.nz(); ++z)
+    for (int y = 0; y < grid.ny(); ++y)
+      for (int x = 0; x < grid.nx(); ++x) {
+        if (!grid.solid(x, y, z)) continue;
+        ++stats.voxels;
+        const std::uint8_t index = grid.at(x, y, z).normal;
+        const bool has_direction = old_table && old_table->valid(index);
+        const bool missing = !has_direction || index == 0;
+        if (surface.in_shell(x, y, z) ? (!only_missing || missing) : !has_direction) {
+          targets.push_back({x, y, z});
+        } else if (table_changes) {
+          keep.push_back({x, y, z});
+        }
+      }
+  const std::vector<Vec3> normals = estimate_normals(surface, targets, options);
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    Voxel& v = grid.at(targets[i][0], targets[i][1], targets[i][2]);
+    const std::uint8_t index = table.nearest(normals[i]);
+    stats.changed += index != v.normal;
+    v.normal = index;
+  }
+  for (const auto& p : keep) {
+    Voxel& v = grid.at(p[0], p[1], p[2]);
+    const std::uint8_t index = table.nearest(*old_table->direction(v.normal));
+    stats.changed += index != v.normal;
+    v.normal = index;
+  }
+  stats.recomputed = targets.size();
+  section.normal_type = table.type();
+  return stats;
+}
+
+}  // namespace voxnorm

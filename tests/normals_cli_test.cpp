@@ -1,0 +1,204 @@
+// `voxnorm normals` as a modder runs it: only normal bytes change, every index is valid.
+#include <nlohmann/json.hpp>
+
+#include "test_support.hpp"
+#include "voxnorm/files.hpp"
+#include "voxnorm/normal_table.hpp"
+#include "voxnorm/shapes.hpp"
+
+namespace voxnorm {
+namespace {
+
+using test::run_cli;
+std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+std::filesystem::path write_example(const test::ScratchDir& dir, const std::string& name = "demo") {
+  const ExampleModel ex = make_example_model();
+  test::write_bytes(dir / (name + ".vxl"), write_vxl(ex.model));
+  test::write_bytes(dir / (name + ".hva"), write_hva(ex.animation));
+  return dir / (name + ".vxl");
+}
+
+// `after` must equal `before` in every byte except normal bytes: rebuilding `before` with the
+// normal indices of `after` has to give exactly `after`'s bytes. Returns how many normals differ.
+std::size_t expect_only_normals_changed(const std::vector<std::uint8_t>& before_bytes,
+                                        const std::vector<std::uint8_t>& after_bytes, const std::string& what,
+                                        bool table_may_change = false) {
+  Model before = read_vxl(before_bytes, what);
+  const Model after = read_vxl(after_bytes, what);
+  EXPECT_EQ(before_bytes.size(), after_bytes.size()) << what;
+  EXPECT_EQ(before.sections.size(), after.sections.size()) << what;
+  std::size_t changed = 0;
+  for (std::size_t s = 0; s < before.sections.size() && s < after.sections.size(); ++s) {
+    Section& b = before.sections[s];
+    const Section& a = after.sections[s];
+    EXPECT_EQ(b.grid.occupancy().cells(), a.grid.occupancy().cells()) << what;
+    const NormalTable* table = NormalTable::for_type(a.normal_type);
+    EXPECT_NE(table, nullptr) << what;
+    for (std::size_t i = 0; i < b.grid.voxels().size(); ++i) {
+      if (!b.grid.occupancy().cells()[i]) continue;
+      Voxel& v = b.grid.voxels().cells()[i];
+      const Voxel& w = a.grid.voxels().cells()[i];
+      EXPECT_EQ(v.colour, w.colour);
+      if (table) {
+        EXPECT_TRUE(table->valid(w.normal)) << what << " section " << s << " index " << int(w.normal);
+      }
+      changed += v.normal != w.normal;
+      v.normal = w.normal;
+    }
+    if (table_may_change) b.normal_type = a.normal_type;
+  }
+  EXPECT_EQ(write_vxl(before), after_bytes) << what << ": bytes other than normals differ";
+  return changed;
+}
+
+TEST(NormalsCli, ExampleGetsNormalsAndNothingElseChanges) {
+  test::ScratchDir dir;
+  const auto model = write_example(dir);
+  const auto r = run_cli("normals " + q(model) + " -o " + q(dir / "out.vxl") + " --json", dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::size_t changed = expect_only_normals_changed(test::read_bytes(model), test::read_bytes(dir / "out.vxl"), "demo");
+  EXPECT_GT(changed, 1000u);  // the example starts with every normal 0
+  EXPECT_EQ(test::read_bytes(dir / "out.hva"), test::read_bytes(dir / "demo.hva"));
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["method"], "tangent");
+  EXPECT_EQ(j["files"][0]["normals_changed"].get<std::size_t>(), changed);
+  EXPECT_GT(j["files"][0]["surface_voxels"].get<std::size_t>(), 0u);
+  EXPECT_TRUE(j["files"][0].contains("milliseconds"));
+}
+
+TEST(NormalsCli, SameBytesWhateverTheThreadCount) {
+  test::ScratchDir dir;
+  const auto model = write_example(dir);
+  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "one.vxl") + " --threads 1", dir.path()).exit_code, 0);
+  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "two.vxl") + " --threads 2", dir.path()).exit_code, 0);
+  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "all.vxl"), dir.path()).exit_code, 0);
+  EXPECT_EQ(test::read_bytes(dir / "one.vxl"), test::read_bytes(dir / "two.vxl"));
+  EXPECT_EQ(test::read_bytes(dir / "one.vxl"), test::read_bytes(dir / "all.vxl"));
+}
+
+TEST(NormalsCli, OnlyMissingKeepsExistingNormals) {
+  test::ScratchDir dir;
+  ExampleModel ex = make_example_model();
+  // Give the upper half of the hull a valid non-zero normal, leave the rest at 0.
+  VoxelGrid& g = ex.model.sections[0].grid;
+  for (int z = 5; z < g.nz(); ++z)
+    for (int y = 0; y < g.ny(); ++y)
+      for (int x = 0; x < g.nx(); ++x)
+        if (g.solid(x, y, z)) g.at(x, y, z).normal = 77;
+  test::write_bytes(dir / "m.vxl", write_vxl(ex.model));
+  ASSERT_EQ(run_cli("normals " + q(dir / "m.vxl") + " -o " + q(dir / "o.vxl") + " --only-missing", dir.path()).exit_code, 0);
+  const Model out = read_vxl(test::read_bytes(dir / "o.vxl"), "o");
+  std::size_t recomputed = 0;
+  for (int z = 0; z < g.nz(); ++z)
+    for (int y = 0; y < g.ny(); ++y)
+      for (int x = 0; x < g.nx(); ++x) {
+        if (!g.solid(x, y, z)) continue;
+        if (z >= 5) {
+          EXPECT_EQ(out.sections[0].grid.at(x, y, z).normal, 77);
+        } else {
+          recomputed += out.sections[0].grid.at(x, y, z).normal != 0;
+        }
+      }
+  EXPECT_GT(recomputed, 100u);
+}
+
+TEST(NormalsCli, GameTsSwitchesTheTable) {
+  test::ScratchDir dir;
+  const auto model = write_example(dir);
+  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "ts.vxl") + " --game ts", dir.path()).exit_code, 0);
+  expect_only_normals_changed(test::read_bytes(model), test::read_bytes(dir / "ts.vxl"), "ts", true);
+  const Model out = read_vxl(test::read_bytes(dir / "ts.vxl"), "ts");
+  for (const Section& s : out.sections) {
+    EXPECT_EQ(s.normal_type, 2);
+    for (std::size_t i = 0; i < s.grid.voxels().size(); ++i)
+      if (s.grid.occupancy().cells()[i]) {
+        EXPECT_LT(s.grid.voxels().cells()[i].normal, 36);
+      }
+  }
+}
+
+TEST(NormalsCli, OutDirTakesManyInputsAndCopiesHva) {
+  test::ScratchDir dir;
+  std::filesystem::create_directories(dir / "mods");
+  std::string inputs;
+  for (const char* name : {"a", "b", "c"}) {
+    const ExampleModel ex = make_example_model();
+    test::write_bytes(dir / "mods" / (std::string(name) + ".vxl"), write_vxl(ex.model));
+    inputs += " " + q(dir / "mods" / (std::string(name) + ".vxl"));
+  }
+  test::write_bytes(dir / "mods" / "b.hva", write_hva(make_example_model().animation));
+  const auto r = run_cli("normals" + inputs + " --out-dir " + q(dir / "out"), dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* name : {"a", "b", "c"}) EXPECT_TRUE(std::filesystem::exists(dir / "out" / (std::string(name) + ".vxl")));
+  EXPECT_TRUE(std::filesystem::exists(dir / "out" / "b.hva"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "a.hva"));
+}
+
+TEST(NormalsCli, OneBadInputDoesNotStopTheOthers) {
+  test::ScratchDir dir;
+  const auto good = write_example(dir, "good");
+  test::write_bytes(dir / "bad.vxl", {'V', 'o', 'x'});
+  const auto r = run_cli("normals " + q(dir / "bad.vxl") + " " + q(good) + " --out-dir " + q(dir / "out"), dir.path());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("bad.vxl"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir / "out" / "good.vxl"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "bad.vxl"));
+}
+
+TEST(NormalsCli, InPlaceRewritesOnlyTheModel) {
+  test::ScratchDir dir;
+  const auto model = write_example(dir);
+  const auto before = test::read_bytes(model);
+  const auto hva = test::read_bytes(dir / "demo.hva");
+  ASSERT_EQ(run_cli("normals " + q(model) + " --in-place", dir.path()).exit_code, 0);
+  expect_only_normals_changed(before, test::read_bytes(model), "in place");
+  EXPECT_EQ(test::read_bytes(dir / "demo.hva"), hva);
+}
+
+TEST(NormalsCli, UsageErrors) {
+  test::ScratchDir dir;
+  const auto model = write_example(dir);
+  EXPECT_EQ(run_cli("normals " + q(model), dir.path()).exit_code, 1);  // no destination
+  EXPECT_EQ(run_cli("normals " + q(model) + " " + q(model) + " -o " + q(dir / "x.vxl"), dir.path()).exit_code, 1);
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --in-place", dir.path()).exit_code, 1);
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --method nope", dir.path()).exit_code, 1);
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --range 0", dir.path()).exit_code, 1);
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --game td", dir.path()).exit_code, 1);
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.vxl"));
+  // Writing onto the input without --in-place is refused even with --force.
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(model) + " --force", dir.path()).exit_code, 3);
+}
+
+TEST(NormalsCli, RefusesToOverwriteWithoutForce) {
+  test::ScratchDir dir;
+  const auto model = write_example(dir);
+  test::write_bytes(dir / "out.vxl", {1});
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "out.vxl"), dir.path()).exit_code, 3);
+  EXPECT_EQ(test::read_bytes(dir / "out.vxl"), (std::vector<std::uint8_t>{1}));
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "out.vxl") + " --force", dir.path()).exit_code, 0);
+}
+
+TEST(NormalsCliCorpus, EverySharedModelChangesOnlyNormalBytes) {
+  VOXNORM_REQUIRE_SHARED("vxl");
+  test::ScratchDir dir;
+  std::string inputs;
+  const auto models = test::shared_models();
+  for (const auto& m : models) inputs += " " + q(m);
+  const auto r = run_cli("normals" + inputs + " --out-dir " + q(dir / "out") + " --json", dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["files"].size(), models.size());
+  for (const auto& m : models) {
+    const auto out = dir / "out" / m.filename().string();
+    expect_only_normals_changed(test::read_bytes(m), test::read_bytes(out), m.filename().string());
+    auto hva = m;
+    hva.replace_extension(".hva");
+    if (std::filesystem::exists(hva)) {
+      EXPECT_EQ(test::read_bytes(hva_path_for(out)), test::read_bytes(hva)) << hva;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace voxnorm

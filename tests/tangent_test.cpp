@@ -1,0 +1,214 @@
+// The paper's tangent-plane method on shapes the tests digitize themselves.
+#include <cmath>
+#include <random>
+
+#include "normals/estimators.hpp"
+#include "test_support.hpp"
+#include "voxnorm/normals.hpp"
+#include "voxnorm/shapes.hpp"
+
+namespace voxnorm {
+namespace {
+
+double angle_deg(const Vec3& a, const Vec3& b) {
+  const double d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  const double na = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+  const double nb = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+  return std::acos(std::clamp(d / (na * nb), -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+NormalOptions tangent(double radius = 3.54, unsigned threads = 0) {
+  NormalOptions o;
+  o.method = NormalMethod::tangent;
+  o.radius = radius;
+  o.threads = threads;
+  return o;
+}
+
+VoxelGrid box_grid(int n, int lo, int hi) {
+  return digitize([&](const Vec3& p) {
+    double d = -1e9;
+    for (int k = 0; k < 3; ++k) d = std::max(d, std::max(lo - p[k], p[k] - hi));
+    return d;
+  }, n, n, n, [](int, int, int) { return std::uint8_t{1}; });
+}
+
+TEST(Tangent, KernelIsCachedOverTheEuclideanBall) {
+  const VoxelGrid grid = box_grid(8, 2, 6);
+  const Surface surface(grid, ShellPolicy::shell26);
+  // Ball sizes from normal-estimation.md §1.2: r 1.69 -> 18 cells, 3.54 -> 178, 5 -> 514.
+  const struct {
+    double radius;
+    std::size_t side, ball;
+  } cases[] = {{1.69, 3, 18}, {3.54, 7, 178}, {5.0, 11, 514}};
+  for (const auto& c : cases) {
+    const detail::TangentPlaneEstimator estimator(surface, c.radius);
+    EXPECT_EQ(estimator.cache_cells(), c.side * c.side * c.side) << c.radius;
+    EXPECT_EQ(estimator.ball_cells(), c.ball) << c.radius;
+  }
+}
+
+// Paper construction on flat faces: the quarter sums lie in the face, their cross product is the
+// axis; the ray count picks the outward side.
+TEST(Tangent, CubeFaceInteriorsGetExactlyTheAxisNormal) {
+  const int n = 30, lo = 5, hi = 25;
+  const VoxelGrid grid = box_grid(n, lo, hi);
+  const Surface surface(grid, ShellPolicy::shell26);
+  const auto& shell = surface.shell();
+  const std::vector<Vec3> normals = estimate_normals(surface, shell, tangent());
+  int checked = 0;
+  for (std::size_t i = 0; i < shell.size(); ++i) {
+    const auto& p = shell[i];
+    // Face voxels at least r + 1 from every edge of the face.
+    for (int axis = 0; axis < 3; ++axis) {
+      for (int side = 0; side < 2; ++side) {
+        const int face = side ? hi - 1 : lo;
+        if (p[axis] != face) continue;
+        bool interior = true;
+        for (int k = 0; k < 3; ++k)
+          if (k != axis && (p[k] < lo + 5 || p[k] > hi - 6)) interior = false;
+        if (!interior) continue;
+        Vec3 expected{0, 0, 0};
+        expected[axis] = side ? 1 : -1;
+        EXPECT_EQ(normals[i], expected) << p[0] << "," << p[1] << "," << p[2];
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 6 * 50);
+}
+
+TEST(Tangent, AxisAlignedPlaneGetsTheAxisNormal) {
+  // A thick slab filling the grid below z = 8: its top is a plane; the sides touch the grid edge.
+  const VoxelGrid grid = digitize([](const Vec3& p) { return p[2] - 8; }, 24, 24, 16,
+                                  [](int, int, int) { return std::uint8_t{3}; });
+  const Surface surface(grid, ShellPolicy::face);
+  std::vector<std::array<int, 3>> top;
+  for (int y = 6; y < 18; ++y)
+    for (int x = 6; x < 18; ++x) top.push_back({x, y, 7});
+  for (const Vec3& n : estimate_normals(surface, top, tangent())) EXPECT_EQ(n, (Vec3{0, 0, 1}));
+}
+
+struct SphereStats {
+  double mean, max;
+  double flipped_fraction;
+};
+
+SphereStats sphere_errors(double radius, double r, unsigned seed, ShellPolicy policy) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> offset(0, 1);
+  const int n = static_cast<int>(2 * radius) + 12;
+  const Vec3 c{n / 2.0 + offset(rng), n / 2.0 + offset(rng), n / 2.0 + offset(rng)};
+  const VoxelGrid grid = digitize([&](const Vec3& p) {
+    return std::hypot(p[0] - c[0], p[1] - c[1], p[2] - c[2]) - radius;
+  }, n, n, n, [](int, int, int) { return std::uint8_t{1}; });
+  const Surface surface(grid, policy);
+  const auto normals = estimate_normals(surface, surface.shell(), tangent(r));
+  double sum = 0, worst = 0;
+  std::size_t flips = 0;
+  for (std::size_t i = 0; i < normals.size(); ++i) {
+    const auto& p = surface.shell()[i];
+    const Vec3 truth{p[0] + 0.5 - c[0], p[1] + 0.5 - c[1], p[2] + 0.5 - c[2]};
+    const double e = angle_deg(normals[i], truth);
+    sum += e;
+    worst = std::max(worst, e);
+    flips += e > 90;
+  }
+  return {sum / normals.size(), worst, double(flips) / normals.size()};
+}
+
+// normal-estimation.md §1.3.5: a faithful re-implementation lands at 11-19° mean on spheres at
+// r = 3.54, with up to ~1 % flips. Far better would mean it is no longer the paper's method.
+TEST(Tangent, SphereRadius16IsInThePapersBand) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const SphereStats s = sphere_errors(16, 3.54, seed, ShellPolicy::face);
+    EXPECT_GE(s.mean, 8.0) << "seed " << seed;
+    EXPECT_LE(s.mean, 20.0) << "seed " << seed;
+    EXPECT_LT(s.flipped_fraction, 0.02) << "seed " << seed;
+    const SphereStats shell = sphere_errors(16, 3.54, seed, ShellPolicy::shell26);
+    EXPECT_GE(shell.mean, 8.0) << "seed " << seed;
+    EXPECT_LE(shell.mean, 25.0) << "seed " << seed;
+    EXPECT_LT(shell.flipped_fraction, 0.02) << "seed " << seed;
+    std::printf("sphere R16 r3.54 seed %u: face shell mean %.2f° max %.1f° flips %.3f%%; 26-shell mean %.2f° flips %.3f%%\n",
+                seed, s.mean, s.max, 100 * s.flipped_fraction, shell.mean, 100 * shell.flipped_fraction);
+  }
+}
+
+TEST(Tangent, ResultDoesNotDependOnThreadCount) {
+  std::mt19937 rng(7);
+  const VoxelGrid grid = digitize([](const Vec3& p) {
+    return std::hypot(p[0] - 20.3, p[1] - 19.6, (p[2] - 20.1) * 1.3) - 15;
+  }, 40, 40, 40, [](int, int, int) { return std::uint8_t{1}; });
+  const Surface surface(grid, ShellPolicy::shell26);
+  const auto one = estimate_normals(surface, surface.shell(), tangent(3.54, 1));
+  const auto two = estimate_normals(surface, surface.shell(), tangent(3.54, 2));
+  const auto many = estimate_normals(surface, surface.shell(), tangent(3.54, 7));
+  EXPECT_EQ(one, two);
+  EXPECT_EQ(one, many);
+}
+
+TEST(Tangent, DegenerateNeighbourhoodsGetDocumentedUnitNormals) {
+  // Isolated voxel: no direction exists; the documented choice is +z.
+  VoxelGrid single(5, 5, 5);
+  single.set(2, 2, 2, {1, 0});
+  const Surface s1(single, ShellPolicy::shell26);
+  EXPECT_EQ(estimate_normals(s1, s1.shell(), tangent())[0], (Vec3{0, 0, 1}));
+
+  // Needle along x: the normal is perpendicular to it (away from its neighbours at the ends).
+  VoxelGrid needle(20, 5, 5);
+  for (int x = 2; x < 18; ++x) needle.set(x, 2, 2, {1, 0});
+  const Surface s2(needle, ShellPolicy::shell26);
+  const auto nn = estimate_normals(s2, s2.shell(), tangent());
+  for (std::size_t i = 0; i < nn.size(); ++i) {
+    EXPECT_NEAR(std::hypot(nn[i][0], nn[i][1], nn[i][2]), 1.0, 1e-9);
+    const int x = s2.shell()[i][0];
+    if (x > 5 && x < 14) {
+      EXPECT_NEAR(nn[i][0], 0.0, 1e-9) << x;
+    }
+  }
+
+  // One-voxel wall (plate in z): the plate normal, sign by the +z tie-break (both sides are open).
+  VoxelGrid wall(20, 20, 5);
+  for (int y = 2; y < 18; ++y)
+    for (int x = 2; x < 18; ++x) wall.set(x, y, 2, {1, 0});
+  const Surface s3(wall, ShellPolicy::shell26);
+  const auto wn = estimate_normals(s3, s3.shell(), tangent());
+  for (std::size_t i = 0; i < wn.size(); ++i) {
+    const auto& p = s3.shell()[i];
+    if (p[0] > 6 && p[0] < 13 && p[1] > 6 && p[1] < 13) {
+      EXPECT_EQ(wn[i], (Vec3{0, 0, 1}));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace voxnorm
+
+namespace voxnorm {
+namespace {
+
+// The table frame is the grid frame (vxl-format.md §6.4): recomputed normals must agree with the
+// normals a real model with good normals ships with (vengi cc.vxl: mean cosine 0.97 against a
+// crude estimate in that study).
+TEST(TangentCorpus, AgreesWithTheShippedNormalsOfAWellNormalledModel) {
+  VOXNORM_REQUIRE_SHARED("vxl");
+  const auto path = shared_dir / "vengi_cc.vxl";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "vengi_cc.vxl not in the shared data";
+  const Model original = read_vxl(test::read_bytes(path), path.string());
+  Model recomputed = original;
+  const NormalTable& table = *NormalTable::for_type(original.sections[0].normal_type);
+  recompute_section_normals(recomputed.sections[0], table, NormalOptions{}, false);
+  const Surface surface(original.sections[0].grid, ShellPolicy::face);
+  double sum = 0;
+  for (const auto& p : surface.shell()) {
+    const Vec3 a = *table.direction(original.sections[0].grid.at(p[0], p[1], p[2]).normal);
+    const Vec3 b = *table.direction(recomputed.sections[0].grid.at(p[0], p[1], p[2]).normal);
+    sum += a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  }
+  const double mean_cosine = sum / surface.shell().size();
+  std::printf("vengi_cc: mean cosine between shipped and recomputed normals %.3f\n", mean_cosine);
+  EXPECT_GT(mean_cosine, 0.8);
+}
+
+}  // namespace
+}  // namespace voxnorm

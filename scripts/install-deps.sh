@@ -7,6 +7,7 @@ packages=(
   libbenchmark-dev          # bench/ (Google Benchmark)
   libcli11-dev              # the CLI's argument parsing
   nlohmann-json3-dev        # --json output
+  libeigen3-dev             # 3x3 symmetric eigenvectors (covariance, pca, default methods)
   libpng-dev                # PNG previews (voxnorm render)
   clang libclang-rt-14-dev  # libFuzzer targets (scripts/fuzz.sh)
 )

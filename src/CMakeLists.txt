@@ -10,8 +10,26 @@ add_library(voxnorm STATIC
   surface/surface.cpp
   normals/estimate.cpp
   normals/tangent.cpp
+  normals/neighbors.cpp
+  normals/cubed.cpp
+  normals/gaussian.cpp
+  normals/covariance.cpp
+  normals/pca.cpp
+  normals/default.cpp
+  evaluation/evaluation.cpp
+  evaluation/mesh.cpp
+  render/render.cpp
+  render/palette.cpp
+  render/png.cpp
 )
 add_library(voxnorm::voxnorm ALIAS voxnorm)
+# Eigen is header-only and used only inside the library (3x3 eigenvectors).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+target_link_libraries(voxnorm PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen>)
+# libpng writes the previews of render/ (a static library: consumers find it again, see
+# cmake/voxnormConfig.cmake.in).
+find_package(PNG REQUIRED)
+target_link_libraries(voxnorm PRIVATE PNG::PNG)
 target_include_directories(voxnorm PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -61,7 +61,7 @@ TEST(NormalsCli, ExampleGetsNormalsAndNothingElseChanges) {
   EXPECT_GT(changed, 1000u);  // the example starts with every normal 0
   EXPECT_EQ(test::read_bytes(dir / "out.hva"), test::read_bytes(dir / "demo.hva"));
   const auto j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["method"], "tangent");
+  EXPECT_EQ(j["method"], "default");
   EXPECT_EQ(j["files"][0]["normals_changed"].get<std::size_t>(), changed);
   EXPECT_GT(j["files"][0]["surface_voxels"].get<std::size_t>(), 0u);
   EXPECT_TRUE(j["files"][0].contains("milliseconds"));

@@ -197,7 +197,9 @@ TEST(TangentCorpus, AgreesWithTheShippedNormalsOfAWellNormalledModel) {
   const Model original = read_vxl(test::read_bytes(path), path.string());
   Model recomputed = original;
   const NormalTable& table = *NormalTable::for_type(original.sections[0].normal_type);
-  recompute_section_normals(recomputed.sections[0], table, NormalOptions{}, false);
+  NormalOptions options;
+  options.method = NormalMethod::tangent;
+  recompute_section_normals(recomputed.sections[0], table, options, false);
   const Surface surface(original.sections[0].grid, ShellPolicy::face);
   double sum = 0;
   for (const auto& p : surface.shell()) {

@@ -6,6 +6,9 @@ add_executable(voxnorm_cli
   cmd_info.cpp
   cmd_convert.cpp
   cmd_normals.cpp
+  cmd_eval.cpp
+  cmd_compare.cpp
+  cmd_render.cpp
 )
 set_target_properties(voxnorm_cli PROPERTIES OUTPUT_NAME voxnorm)
 target_link_libraries(voxnorm_cli PRIVATE voxnorm CLI11::CLI11 nlohmann_json::nlohmann_json voxnorm_flags)

@@ -28,5 +28,8 @@ nlohmann::json warnings_json(const std::vector<Warning>& warnings);
 void add_info(CLI::App& app, int& exit_code);
 void add_convert(CLI::App& app, int& exit_code);
 void add_normals(CLI::App& app, int& exit_code);
+void add_eval(CLI::App& app, int& exit_code);
+void add_compare(CLI::App& app, int& exit_code);
+void add_render(CLI::App& app, int& exit_code);
 
 }  // namespace voxnorm::cli

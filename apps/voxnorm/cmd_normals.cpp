@@ -16,7 +16,7 @@ struct NormalsArgs {
   std::vector<std::string> inputs;
   std::string output, out_dir;
   bool in_place = false, only_missing = false, force = false, json = false;
-  std::string method = "tangent", game = "auto", shell = "26";
+  std::string method = "default", game = "auto", shell = "26";
   double range = 3.54;
   unsigned threads = 0;
 };

@@ -13,6 +13,9 @@ int main(int argc, char** argv) {
   add_info(app, exit_code);
   add_convert(app, exit_code);
   add_normals(app, exit_code);
+  add_eval(app, exit_code);
+  add_compare(app, exit_code);
+  add_render(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

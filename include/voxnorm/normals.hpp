@@ -15,7 +15,13 @@
 namespace voxnorm {
 
 enum class NormalMethod {
-  tangent,  // the paper's tangent-plane heuristic (Voxel Section Editor III), faithful
+  best,        // "default": the most accurate (Gaussian first moment, covariance on thin parts)
+  tangent,     // the paper's tangent-plane heuristic (Voxel Section Editor III), faithful
+  neighbors,   // sum of the 26 neighbour offsets (vengi): a baseline
+  cubed,       // VXLSE's "Cubed": kernel sum over solid cells, per-axis normalised
+  gaussian,    // gradient of the Gaussian-smoothed occupancy
+  covariance,  // integral-invariant covariance of ball ∩ solid, smallest eigenvector
+  pca,         // plane fitted to nearby surface voxel centres
 };
 
 std::optional<NormalMethod> parse_normal_method(std::string_view name);
@@ -24,7 +30,7 @@ const char* normal_method_name(NormalMethod method);
 std::span<const NormalMethod> all_normal_methods();
 
 struct NormalOptions {
-  NormalMethod method = NormalMethod::tangent;
+  NormalMethod method = NormalMethod::best;
   double radius = 3.54;  // neighbourhood radius in voxels (VXLSE "RA2 range"; its TS preset is 1.7)
   ShellPolicy shell = ShellPolicy::shell26;
   unsigned threads = 0;  // 0: all cores. The result does not depend on it.

@@ -1,4 +1,5 @@
 // Method dispatch, threading, the shared sign and fallback rules, and writing normals back.
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <thread>
@@ -8,13 +9,10 @@
 namespace voxnorm {
 namespace {
 
-constexpr NormalMethod methods[] = {NormalMethod::tangent};
-
-Vec3 normalized_or_zero(const Vec3& v) {
-  const double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-  if (n < 1e-12) return {0, 0, 0};
-  return {v[0] / n, v[1] / n, v[2] / n};
-}
+constexpr NormalMethod methods[] = {NormalMethod::best,     NormalMethod::tangent,    NormalMethod::neighbors,
+                                     NormalMethod::cubed,    NormalMethod::gaussian,   NormalMethod::covariance,
+                                     NormalMethod::pca};
+using detail::normalized_or_zero;
 
 // Runs fn(begin, end) over [0, count) split in contiguous blocks, one per thread.
 template <typename Fn>
@@ -44,8 +42,20 @@ std::optional<NormalMethod> parse_normal_method(std::string_view name) {
 
 const char* normal_method_name(NormalMethod method) {
   switch (method) {
+    case NormalMethod::best:
+      return "default";
     case NormalMethod::tangent:
       return "tangent";
+    case NormalMethod::neighbors:
+      return "neighbors";
+    case NormalMethod::cubed:
+      return "cubed";
+    case NormalMethod::gaussian:
+      return "gaussian";
+    case NormalMethod::covariance:
+      return "covariance";
+    case NormalMethod::pca:
+      return "pca";
   }
   return "?";
 }
@@ -53,6 +63,78 @@ const char* normal_method_name(NormalMethod method) {
 std::span<const NormalMethod> all_normal_methods() { return methods; }
 
 namespace detail {
+
+std::unique_ptr<Estimator> make_neighbors(const Surface& surface);
+std::unique_ptr<Estimator> make_cubed(const Surface& surface, double radius);
+std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius);
+std::unique_ptr<Estimator> make_covariance(const Surface& surface, double radius);
+std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius);
+std::unique_ptr<Estimator> make_default(const Surface& surface, double radius);
+
+std::unique_ptr<Estimator> make_estimator(NormalMethod method, const Surface& surface, double radius) {
+  switch (method) {
+    case NormalMethod::best:
+      return make_default(surface, radius);
+    case NormalMethod::tangent:
+      return std::make_unique<TangentPlaneEstimator>(surface, radius);
+    case NormalMethod::neighbors:
+      return make_neighbors(surface);
+    case NormalMethod::cubed:
+      return make_cubed(surface, radius);
+    case NormalMethod::gaussian:
+      return make_gaussian(surface, radius);
+    case NormalMethod::covariance:
+      return make_covariance(surface, radius);
+    case NormalMethod::pca:
+      return make_pca(surface, radius);
+  }
+  return nullptr;
+}
+
+std::vector<BallOffset> ball_offsets(double radius) {
+  std::vector<BallOffset> ball;
+  const int reach = static_cast<int>(std::floor(radius));
+  for (int dz = -reach; dz <= reach; ++dz)
+    for (int dy = -reach; dy <= reach; ++dy)
+      for (int dx = -reach; dx <= reach; ++dx) {
+        const int d2 = dx * dx + dy * dy + dz * dz;
+        if (d2 > 0 && d2 <= radius * radius) ball.push_back({dx, dy, dz, std::sqrt(double(d2))});
+      }
+  std::stable_sort(ball.begin(), ball.end(), [](const BallOffset& a, const BallOffset& b) { return a.length < b.length; });
+  return ball;
+}
+
+Vec3 prefer_sky(Vec3 n) {
+  if (n[2] < 0 || (n[2] == 0 && (n[1] < 0 || (n[1] == 0 && n[0] < 0)))) n = {-n[0], -n[1], -n[2]};
+  return n;
+}
+
+Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n) {
+  // Outside cells (the flood fill's, plus everything beyond the grid) on each side of the plane,
+  // the nearest weighing most (1/|d|³ per unit of distance from the plane), so that on a thin
+  // shell the air the voxel touches outweighs the larger but farther air on the other side.
+  double front = 0, back = 0;
+  for (const BallOffset& o : ball) {
+    const int px = x + o.dx, py = y + o.dy, pz = z + o.dz;
+    if (in_grid(surface, px, py, pz) && !surface.outside_cell(px, py, pz)) continue;
+    const double side = (n[0] * o.dx + n[1] * o.dy + n[2] * o.dz) / (o.length * o.length * o.length * o.length);
+    (side > 0 ? front : back) += std::abs(side);
+  }
+  const double scale = std::max(front, back);
+  if (scale == 0 || std::abs(front - back) <= 1e-9 * scale) return prefer_sky(n);
+  return front >= back ? n : Vec3{-n[0], -n[1], -n[2]};
+}
+
+Vec3 smallest_eigenvector(const std::array<double, 9>& m, double* smallest, double* middle) {
+  Eigen::Matrix3d a;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) a(r, c) = m[3 * r + c];
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(a);  // eigenvalues ascending
+  const Eigen::Vector3d v = solver.eigenvectors().col(0);
+  if (smallest) *smallest = solver.eigenvalues()(0);
+  if (middle) *middle = solver.eigenvalues()(1);
+  return normalized_or_zero({v(0), v(1), v(2)});
+}
 
 Vec3 local_mass_fallback(const Surface& surface, int x, int y, int z) {
   Vec3 away{0, 0, 0}, open{0, 0, 0};
@@ -98,10 +180,8 @@ Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n) {
   };
   const int front = count_along(1), back = count_along(-1);
   bool flip = front > back;
-  if (front == back) {
-    // VXLSE 1.4x breaks ties toward the sky (+z); then +y, +x so the choice is always defined.
-    flip = n[2] < 0 || (n[2] == 0 && (n[1] < 0 || (n[1] == 0 && n[0] < 0)));
-  }
+  // VXLSE 1.4x breaks ties toward the sky (+z); then +y, +x so the choice is always defined.
+  if (front == back) return prefer_sky(n);
   if (flip) n = {-n[0], -n[1], -n[2]};
   return n;
 }
@@ -111,18 +191,13 @@ Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n) {
 std::vector<Vec3> estimate_normals(const Surface& surface, std::span<const std::array<int, 3>> voxels,
                                    const NormalOptions& options) {
   std::vector<Vec3> normals(voxels.size());
-  switch (options.method) {
-    case NormalMethod::tangent: {
-      const detail::TangentPlaneEstimator estimator(surface, options.radius);
-      parallel_blocks(voxels.size(), options.threads, [&](std::size_t begin, std::size_t end) {
-        std::vector<int> scratch;  // one per thread: no allocation per voxel
-        for (std::size_t i = begin; i < end; ++i) {
-          normals[i] = estimator.normal_at(voxels[i][0], voxels[i][1], voxels[i][2], scratch);
-        }
-      });
-      break;
+  const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(options.method, surface, options.radius);
+  parallel_blocks(voxels.size(), options.threads, [&](std::size_t begin, std::size_t end) {
+    detail::Scratch scratch;  // one per thread: no allocation per voxel
+    for (std::size_t i = begin; i < end; ++i) {
+      normals[i] = estimator->normal_at(voxels[i][0], voxels[i][1], voxels[i][2], scratch);
     }
-  }
+  });
   return normals;
 }
 

@@ -1,18 +1,55 @@
-// Internal interface of the estimators: one function per method, called on a slice of voxels.
+// Internal interface of the estimators: one class per method (one file each), sharing the ball
+// of neighbour offsets and the sign rules.
 #pragma once
 
 #include <array>
-#include <span>
+#include <cmath>
+#include <memory>
+#include <vector>
 
 #include "voxnorm/normals.hpp"
 
 namespace voxnorm::detail {
 
+// Per-thread working memory, so that no estimator allocates per voxel.
+struct Scratch {
+  std::vector<int> indices;
+};
+
+class Estimator {
+ public:
+  virtual ~Estimator() = default;
+  // A unit outward normal for the solid voxel (x, y, z) of the surface's section.
+  virtual Vec3 normal_at(int x, int y, int z, Scratch& scratch) const = 0;
+};
+
+std::unique_ptr<Estimator> make_estimator(NormalMethod method, const Surface& surface, double radius);
+
+// Offsets d with 0 < |d| ≤ radius, nearest first, with |d|.
+struct BallOffset {
+  int dx, dy, dz;
+  double length;
+};
+std::vector<BallOffset> ball_offsets(double radius);
+
+inline bool in_grid(const Surface& s, int x, int y, int z) {
+  return x >= 0 && y >= 0 && z >= 0 && x < s.nx() && y < s.ny() && z < s.nz();
+}
+// Solid or enclosed cavity; cells beyond the grid are outside.
+inline bool inside_cell(const Surface& s, int x, int y, int z) { return in_grid(s, x, y, z) && s.inside(x, y, z); }
+
+inline Vec3 normalized_or_zero(const Vec3& v) {
+  const double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  if (!(n > 1e-12)) return {0, 0, 0};
+  return {v[0] / n, v[1] / n, v[2] / n};
+}
+inline double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
 // The paper's tangent-plane method (tangent.cpp).
-class TangentPlaneEstimator {
+class TangentPlaneEstimator : public Estimator {
  public:
   TangentPlaneEstimator(const Surface& surface, double radius);
-  Vec3 normal_at(int x, int y, int z, std::vector<int>& scratch) const;
+  Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override;
   std::size_t cache_cells() const { return kernel_.size(); }
   std::size_t ball_cells() const { return ball_.size(); }
 
@@ -31,5 +68,16 @@ Vec3 local_mass_fallback(const Surface& surface, int x, int y, int z);
 // Chooses the sign of an unsigned direction by casting rays both ways from the voxel centre and
 // counting solid cells (paper §2.4): the side with fewer solids is outside.
 Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n);
+
+// The deterministic choice between n and −n when nothing tells them apart: +z, then +y, then +x.
+Vec3 prefer_sky(Vec3 n);
+
+// Orients an unsigned direction toward the outside found by the flood fill: the side of the
+// plane through the voxel that holds more outside cells of the ball wins (a thin wall, open on
+// both sides, falls back to prefer_sky).
+Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n);
+
+// Unit eigenvector of the smallest eigenvalue of a symmetric 3×3 matrix (row-major).
+Vec3 smallest_eigenvector(const std::array<double, 9>& m, double* smallest = nullptr, double* middle = nullptr);
 
 }  // namespace voxnorm::detail

@@ -11,7 +11,7 @@ Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
 Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-double norm(const Vec3& a) { return std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
+double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
 
 }  // namespace
 
@@ -34,7 +34,8 @@ TangentPlaneEstimator::TangentPlaneEstimator(const Surface& surface, double radi
       }
 }
 
-Vec3 TangentPlaneEstimator::normal_at(int x, int y, int z, std::vector<int>& selection) const {
+Vec3 TangentPlaneEstimator::normal_at(int x, int y, int z, Scratch& scratch) const {
+  std::vector<int>& selection = scratch.indices;
   // §2.3: the neighbourhood is the surface voxels in the ball (VXLSE 1.4x: the shell cells).
   selection.clear();
   Vec3 variation{0, 0, 0};

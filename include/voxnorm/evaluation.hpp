@@ -1,0 +1,66 @@
+// Accuracy against ground truth: digitized shapes whose true normal is known everywhere, and the
+// angular error statistics of an estimator on them (the engine of `voxnorm eval`).
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "voxnorm/normals.hpp"
+
+namespace voxnorm {
+
+struct TruthShape {
+  std::string family;  // "sphere", "torus", "ellipsoid", "plate", "bowl", "cube-face", ...
+  std::string name;    // with its parameters, e.g. "sphere R16"
+  VoxelGrid grid;
+  // The true outward unit normal for a voxel centre (cell coordinates + 0.5).
+  std::function<Vec3(const Vec3&)> truth;
+  bool sign_agnostic = false;  // 1-voxel plates: both sides are outside
+  // Which shell voxels are evaluated (all of them when empty).
+  std::function<bool(int, int, int)> include;
+};
+
+// The standard shape set, from a fixed seed (random rotations and sub-voxel offsets).
+// `fast` keeps one small instance per family (for tests).
+std::vector<TruthShape> standard_shapes(bool fast);
+
+struct ErrorStats {
+  std::size_t count = 0;
+  double mean = 0, median = 0, p95 = 0, max = 0;
+  std::size_t flips = 0;  // error > 90°
+};
+
+ErrorStats error_stats(std::vector<double> errors_deg);
+
+// Angular errors (degrees) of `options` on a shape's evaluated voxels; with `table`, of the
+// snapped direction. `oracle` measures the true normal itself (snapped: the table's floor).
+std::vector<double> shape_errors(const TruthShape& shape, const NormalOptions& options,
+                                 const NormalTable* table = nullptr, bool oracle = false);
+
+double angle_degrees(const Vec3& a, const Vec3& b);
+
+// A closed triangle mesh, faces oriented outward.
+struct Mesh {
+  std::vector<Vec3> vertices;
+  std::vector<std::array<int, 3>> triangles;
+};
+// Reads an OFF file (polygons are split into triangles; faces are turned outward when the mesh
+// is oriented inward). Throws Error naming the file.
+Mesh read_off(const std::filesystem::path& path);
+// Voxelizes with `resolution` voxels on the longest axis (solid where the voxel centre is inside);
+// the truth of a voxel is the normal of the nearest triangle.
+TruthShape voxelize_mesh(const Mesh& mesh, int resolution, const std::string& name);
+
+// One line of the accuracy table: a method on a family of shapes, unquantized and snapped.
+struct EvaluationRow {
+  std::string method, family;
+  ErrorStats raw, ra2, ts;
+  double ra2_floor = 0, ts_floor = 0;  // mean error of snapping the true normal itself
+};
+// Evaluates every method on every shape, pooling the voxels of shapes of the same family.
+std::vector<EvaluationRow> evaluate(const std::vector<TruthShape>& shapes, std::span<const NormalMethod> methods,
+                                    double radius, ShellPolicy shell = ShellPolicy::shell26);
+
+}  // namespace voxnorm

@@ -1,0 +1,297 @@
+// Ground-truth shapes and error statistics for the accuracy evaluation.
+#include "voxnorm/evaluation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "voxnorm/shapes.hpp"
+
+namespace voxnorm {
+namespace {
+
+using Matrix = std::array<double, 9>;  // row-major rotation
+
+Vec3 mul(const Matrix& m, const Vec3& v) {
+  return {m[0] * v[0] + m[1] * v[1] + m[2] * v[2], m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
+          m[6] * v[0] + m[7] * v[1] + m[8] * v[2]};
+}
+Vec3 mul_transposed(const Matrix& m, const Vec3& v) {
+  return {m[0] * v[0] + m[3] * v[1] + m[6] * v[2], m[1] * v[0] + m[4] * v[1] + m[7] * v[2],
+          m[2] * v[0] + m[5] * v[1] + m[8] * v[2]};
+}
+Vec3 unit(const Vec3& v) {
+  const double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  return n > 0 ? Vec3{v[0] / n, v[1] / n, v[2] / n} : Vec3{0, 0, 1};
+}
+
+// A uniformly random rotation (from a random unit quaternion).
+Matrix random_rotation(std::mt19937& rng) {
+  std::normal_distribution<double> g(0, 1);
+  double q[4] = {g(rng), g(rng), g(rng), g(rng)};
+  const double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  for (double& c : q) c /= n;
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  return {1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
+          2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+          2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
+}
+
+// A shape given in its own frame (centred at the origin), rotated by R and placed at `centre`.
+struct Placed {
+  Matrix rotation;
+  Vec3 centre;
+  Vec3 local(const Vec3& p) const { return mul_transposed(rotation, {p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]}); }
+  Vec3 world_direction(const Vec3& d) const { return mul(rotation, d); }
+};
+
+TruthShape make(const std::string& family, const std::string& name, int size, const Placed& placed,
+                std::function<double(const Vec3&)> local_sdf, std::function<Vec3(const Vec3&)> local_normal) {
+  TruthShape s;
+  s.family = family;
+  s.name = name;
+  s.grid = digitize([&](const Vec3& p) { return local_sdf(placed.local(p)); }, size, size, size,
+                    [](int, int, int) { return std::uint8_t{1}; });
+  s.truth = [placed, local_normal](const Vec3& p) { return placed.world_direction(unit(local_normal(placed.local(p)))); };
+  return s;
+}
+
+}  // namespace
+
+double angle_degrees(const Vec3& a, const Vec3& b) {
+  const double d = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) /
+                   (std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) * std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]));
+  return std::acos(std::clamp(d, -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+std::vector<TruthShape> standard_shapes(bool fast) {
+  std::mt19937 rng(20071010);
+  std::uniform_real_distribution<double> offset(0, 1);
+  std::vector<TruthShape> shapes;
+  auto placed_in = [&](int size, bool rotate) {
+    return Placed{rotate ? random_rotation(rng) : Matrix{1, 0, 0, 0, 1, 0, 0, 0, 1},
+                  {size / 2.0 + offset(rng), size / 2.0 + offset(rng), size / 2.0 + offset(rng)}};
+  };
+  const std::vector<double> sphere_radii = fast ? std::vector<double>{10} : std::vector<double>{6, 8, 10, 16, 24, 40};
+  for (double R : sphere_radii) {
+    const int size = static_cast<int>(2 * R) + 10;
+    shapes.push_back(make("sphere", "sphere R" + std::to_string(int(R)), size, placed_in(size, false),
+                          [R](const Vec3& q) { return std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]) - R; },
+                          [](const Vec3& q) { return q; }));
+  }
+  const std::vector<double> minor_radii = fast ? std::vector<double>{4, 6} : std::vector<double>{4, 6, 8, 12};
+  for (double a : minor_radii) {
+    const double major = 2.5 * a;
+    const int size = static_cast<int>(2 * (major + a)) + 10;
+    auto ring = [major](const Vec3& q) {
+      const double rho = std::hypot(q[0], q[1]);
+      return rho > 0 ? Vec3{major * q[0] / rho, major * q[1] / rho, 0} : Vec3{major, 0, 0};
+    };
+    shapes.push_back(make("torus", "torus a" + std::to_string(int(a)), size, placed_in(size, true),
+                          [a, ring](const Vec3& q) {
+                            const Vec3 c = ring(q);
+                            return std::hypot(q[0] - c[0], q[1] - c[1], q[2] - c[2]) - a;
+                          },
+                          [ring](const Vec3& q) {
+                            const Vec3 c = ring(q);
+                            return Vec3{q[0] - c[0], q[1] - c[1], q[2] - c[2]};
+                          }));
+  }
+  const std::vector<double> ellipsoid_sizes = fast ? std::vector<double>{14} : std::vector<double>{14, 24};
+  for (double s : ellipsoid_sizes) {
+    const Vec3 axes{s, 0.7 * s, 0.45 * s};
+    const int size = static_cast<int>(2 * s) + 10;
+    shapes.push_back(make("ellipsoid", "ellipsoid " + std::to_string(int(s)), size, placed_in(size, true),
+                          [axes](const Vec3& q) {
+                            // Scaled so that it is a distance near the surface (the sign is what counts).
+                            const double k = std::sqrt(q[0] * q[0] / (axes[0] * axes[0]) + q[1] * q[1] / (axes[1] * axes[1]) +
+                                                       q[2] * q[2] / (axes[2] * axes[2]));
+                            return (k - 1) * axes[2];
+                          },
+                          [axes](const Vec3& q) {  // the implicit gradient at the voxel centre
+                            return Vec3{q[0] / (axes[0] * axes[0]), q[1] / (axes[1] * axes[1]), q[2] / (axes[2] * axes[2])};
+                          }));
+  }
+  // 1-voxel plates (sign-agnostic): axis-aligned, so the digitization is one layer thick.
+  {
+    TruthShape s;
+    s.family = "plate";
+    s.name = "plate 24x24x1";
+    s.grid = VoxelGrid(30, 30, 5);
+    for (int y = 3; y < 27; ++y)
+      for (int x = 3; x < 27; ++x) s.grid.set(x, y, 2, {1, 0});
+    s.truth = [](const Vec3&) { return Vec3{0, 0, 1}; };
+    s.sign_agnostic = true;
+    shapes.push_back(std::move(s));
+  }
+  // Bowls: lower hemispherical shells, 2-4 voxels thick.
+  const std::vector<double> thicknesses = fast ? std::vector<double>{3} : std::vector<double>{2, 3, 4};
+  for (double t : thicknesses) {
+    const double outer = 14, inner = outer - t;
+    const int size = static_cast<int>(2 * outer) + 10;
+    const Placed placed = placed_in(size, true);
+    shapes.push_back(make("bowl", "bowl t" + std::to_string(int(t)), size, placed,
+                          [outer, inner](const Vec3& q) {
+                            const double r = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+                            return std::max({r - outer, inner - r, q[2]});
+                          },
+                          [outer, inner](const Vec3& q) {
+                            const double r = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+                            const double to_outer = outer - r, to_inner = r - inner, to_rim = -q[2];
+                            if (to_rim <= to_outer && to_rim <= to_inner) return Vec3{0, 0, 1};
+                            return to_outer <= to_inner ? q : Vec3{-q[0], -q[1], -q[2]};
+                          }));
+    // The rim is a sharp edge with no single true normal (like the cube's edges): the family
+    // measures the shell, so voxels within 3 cells of the rim plane are left out.
+    shapes.back().include = [placed](int x, int y, int z) { return placed.local({x + 0.5, y + 0.5, z + 0.5})[2] < -3; };
+  }
+  // A cube, axis-aligned: face interiors, edges (to the edge bisector) and corners (to the corner
+  // bisector) are reported as separate families.
+  {
+    const int lo = 6, hi = 26, size = 32;
+    auto classify = [lo, hi](int x, int y, int z, Vec3* normal) {
+      const int c[3] = {x, y, z};
+      Vec3 n{0, 0, 0};
+      int on = 0;
+      for (int k = 0; k < 3; ++k) {
+        if (c[k] == lo) n[k] = -1, ++on;
+        if (c[k] == hi - 1) n[k] = 1, ++on;
+      }
+      if (normal) *normal = unit(n);
+      return on;
+    };
+    const char* families[4] = {"", "cube-face", "cube-edge", "cube-corner"};
+    for (int kind = 1; kind <= 3; ++kind) {
+      TruthShape s;
+      s.family = families[kind];
+      s.name = std::string("cube 20 ") + (kind == 1 ? "faces" : kind == 2 ? "edges" : "corners");
+      s.grid = VoxelGrid(size, size, size);
+      for (int z = lo; z < hi; ++z)
+        for (int y = lo; y < hi; ++y)
+          for (int x = lo; x < hi; ++x) s.grid.set(x, y, z, {1, 0});
+      s.truth = [classify](const Vec3& p) {
+        Vec3 n;
+        classify(static_cast<int>(p[0]), static_cast<int>(p[1]), static_cast<int>(p[2]), &n);
+        return n;
+      };
+      // Face voxels count only 5 or more cells from an edge (a ball of radius ≤ 4 sees one face).
+      s.include = [classify, kind, lo, hi](int x, int y, int z) {
+        if (classify(x, y, z, nullptr) != kind) return false;
+        if (kind != 1) return true;
+        const int c[3] = {x, y, z};
+        for (int k = 0; k < 3; ++k)
+          if (c[k] != lo && c[k] != hi - 1 && (c[k] < lo + 5 || c[k] > hi - 6)) return false;
+        return true;
+      };
+      shapes.push_back(std::move(s));
+    }
+  }
+  return shapes;
+}
+
+ErrorStats error_stats(std::vector<double> e) {
+  ErrorStats s;
+  s.count = e.size();
+  if (e.empty()) return s;
+  std::sort(e.begin(), e.end());
+  double sum = 0;
+  for (double v : e) sum += v, s.flips += v > 90;
+  s.mean = sum / e.size();
+  s.median = e[e.size() / 2];
+  s.p95 = e[std::min(e.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * e.size())) - 1)];
+  s.max = e.back();
+  return s;
+}
+
+namespace {
+
+// The estimates and truths of one shape's evaluated voxels, computed once.
+struct ShapeNormals {
+  std::vector<Vec3> estimates, truths;
+  std::vector<bool> sign_agnostic;
+};
+
+// A voxel with outside cells one step along both +truth and −truth (a part one voxel thick) has
+// no single outward side: both are seen in game. Such voxels are scored without the sign.
+bool open_both_ways(const Surface& surface, const std::array<int, 3>& v, const Vec3& n) {
+  auto outside_at = [&](double sign) {
+    const int x = static_cast<int>(std::floor(v[0] + 0.5 + sign * n[0]));
+    const int y = static_cast<int>(std::floor(v[1] + 0.5 + sign * n[1]));
+    const int z = static_cast<int>(std::floor(v[2] + 0.5 + sign * n[2]));
+    if (x < 0 || y < 0 || z < 0 || x >= surface.nx() || y >= surface.ny() || z >= surface.nz()) return true;
+    return surface.outside_cell(x, y, z);
+  };
+  return outside_at(1) && outside_at(-1);
+}
+
+ShapeNormals shape_normals(const TruthShape& shape, const NormalOptions& options, bool oracle) {
+  const Surface surface(shape.grid, options.shell);
+  std::vector<std::array<int, 3>> voxels;
+  for (const auto& p : surface.shell())
+    if (!shape.include || shape.include(p[0], p[1], p[2])) voxels.push_back(p);
+  ShapeNormals r;
+  for (const auto& v : voxels) {
+    r.truths.push_back(shape.truth({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5}));
+    r.sign_agnostic.push_back(shape.sign_agnostic || open_both_ways(surface, v, r.truths.back()));
+  }
+  r.estimates = oracle ? r.truths : estimate_normals(surface, voxels, options);
+  return r;
+}
+
+std::vector<double> errors_of(const ShapeNormals& s, const NormalTable* table) {
+  std::vector<double> errors;
+  errors.reserve(s.truths.size());
+  for (std::size_t i = 0; i < s.truths.size(); ++i) {
+    const Vec3 n = table ? table->entries()[table->nearest(s.estimates[i])] : s.estimates[i];
+    double e = angle_degrees(n, s.truths[i]);
+    if (s.sign_agnostic[i]) e = std::min(e, 180 - e);
+    errors.push_back(e);
+  }
+  return errors;
+}
+
+}  // namespace
+
+std::vector<double> shape_errors(const TruthShape& shape, const NormalOptions& options, const NormalTable* table,
+                                 bool oracle) {
+  return errors_of(shape_normals(shape, options, oracle), table);
+}
+
+std::vector<EvaluationRow> evaluate(const std::vector<TruthShape>& shapes, std::span<const NormalMethod> methods,
+                                    double radius, ShellPolicy shell) {
+  std::vector<std::string> families;
+  for (const TruthShape& s : shapes)
+    if (std::find(families.begin(), families.end(), s.family) == families.end()) families.push_back(s.family);
+  std::vector<EvaluationRow> rows;
+  for (NormalMethod method : methods) {
+    NormalOptions options;
+    options.method = method;
+    options.radius = radius;
+    options.shell = shell;
+    for (const std::string& family : families) {
+      std::vector<double> raw, ra2, ts, ra2_floor, ts_floor;
+      for (const TruthShape& s : shapes) {
+        if (s.family != family) continue;
+        auto append = [](std::vector<double>& to, const std::vector<double>& from) { to.insert(to.end(), from.begin(), from.end()); };
+        const ShapeNormals estimated = shape_normals(s, options, false), oracle = shape_normals(s, options, true);
+        append(raw, errors_of(estimated, nullptr));
+        append(ra2, errors_of(estimated, &NormalTable::red_alert_2()));
+        append(ts, errors_of(estimated, &NormalTable::tiberian_sun()));
+        append(ra2_floor, errors_of(oracle, &NormalTable::red_alert_2()));
+        append(ts_floor, errors_of(oracle, &NormalTable::tiberian_sun()));
+      }
+      EvaluationRow row;
+      row.method = normal_method_name(method);
+      row.family = family;
+      row.raw = error_stats(std::move(raw));
+      row.ra2 = error_stats(std::move(ra2));
+      row.ts = error_stats(std::move(ts));
+      row.ra2_floor = error_stats(std::move(ra2_floor)).mean;
+      row.ts_floor = error_stats(std::move(ts_floor)).mean;
+      rows.push_back(std::move(row));
+    }
+  }
+  return rows;
+}
+
+}  // namespace voxnorm

@@ -1,0 +1,86 @@
+// Accuracy of the estimators on the evaluation's ground-truth shapes (fast subset). The bounds
+// are the required column of the accuracy issue where `default` meets it today, and the measured
+// anchors of normal-estimation.md §4 for the others; they guard against regressions.
+#include <map>
+
+#include "test_support.hpp"
+#include "voxnorm/evaluation.hpp"
+
+namespace voxnorm {
+namespace {
+
+const std::vector<TruthShape>& shapes() {
+  static const std::vector<TruthShape> fast = standard_shapes(true);
+  return fast;
+}
+
+ErrorStats stats_for(NormalMethod method, const std::string& name, const NormalTable* table = nullptr) {
+  for (const TruthShape& s : shapes()) {
+    if (s.name != name) continue;
+    NormalOptions o;
+    o.method = method;
+    const ErrorStats st = error_stats(shape_errors(s, o, table));
+    std::printf("%-10s %-16s mean %6.2f  p95 %6.2f  max %6.2f  flips %zu of %zu\n", normal_method_name(method),
+                name.c_str(), st.mean, st.p95, st.max, st.flips, st.count);
+    return st;
+  }
+  ADD_FAILURE() << "no shape " << name;
+  return {};
+}
+
+TEST(Estimators, EveryMethodIsSelectableByName) {
+  for (NormalMethod m : all_normal_methods()) EXPECT_EQ(parse_normal_method(normal_method_name(m)), m);
+  EXPECT_EQ(parse_normal_method("default"), NormalMethod::best);
+  EXPECT_FALSE(parse_normal_method("nope").has_value());
+  EXPECT_EQ(NormalOptions{}.method, NormalMethod::best);
+}
+
+TEST(Estimators, DefaultOnSmoothShapes) {
+  const ErrorStats sphere = stats_for(NormalMethod::best, "sphere R10");
+  EXPECT_LE(sphere.mean, 1.5);
+  EXPECT_LE(sphere.p95, 4.0);
+  EXPECT_EQ(sphere.flips, 0u);
+  const ErrorStats thin_torus = stats_for(NormalMethod::best, "torus a4");
+  EXPECT_LE(thin_torus.mean, 3.0);
+  EXPECT_EQ(thin_torus.flips, 0u);
+  // Not yet at the required 1.5° (measured 1.76° / 1.89°): guard the current level.
+  EXPECT_LE(stats_for(NormalMethod::best, "torus a6").mean, 2.0);
+  EXPECT_LE(stats_for(NormalMethod::best, "ellipsoid 14").mean, 2.2);
+}
+
+TEST(Estimators, DefaultOnPlatesAndCubes) {
+  EXPECT_LE(stats_for(NormalMethod::best, "plate 24x24x1").max, 1e-6);  // the plate normal, exactly
+  const ErrorStats faces = stats_for(NormalMethod::best, "cube 20 faces");
+  EXPECT_EQ(faces.max, 0.0);
+  EXPECT_LE(stats_for(NormalMethod::best, "cube 20 corners").max, 2.0);
+}
+
+TEST(Estimators, DefaultSnapsCloseToTheFloor) {
+  for (const NormalTable* table : {&NormalTable::red_alert_2(), &NormalTable::tiberian_sun()}) {
+    for (const TruthShape& s : shapes()) {
+      if (s.family != "sphere") continue;
+      NormalOptions o;
+      const double floor = error_stats(shape_errors(s, o, table, true)).mean;
+      const double got = error_stats(shape_errors(s, o, table)).mean;
+      std::printf("%s %s: floor %.2f°, default %.2f° (excess %.2f°)\n", table->name(), s.name.c_str(), floor, got, got - floor);
+      EXPECT_LE(got - floor, 0.3) << table->name();  // the required excess over the floor
+    }
+  }
+}
+
+TEST(Estimators, BaselinesLandWhereThePrototypesDid) {
+  EXPECT_NEAR(stats_for(NormalMethod::neighbors, "sphere R10").mean, 11.0, 3.0);
+  EXPECT_NEAR(stats_for(NormalMethod::cubed, "sphere R10").mean, 4.0, 1.5);
+  EXPECT_NEAR(stats_for(NormalMethod::gaussian, "sphere R10").mean, 1.7, 0.6);
+  EXPECT_NEAR(stats_for(NormalMethod::covariance, "sphere R10").mean, 2.1, 0.6);
+  EXPECT_NEAR(stats_for(NormalMethod::pca, "sphere R10").mean, 2.0, 0.8);
+  const ErrorStats tangent = stats_for(NormalMethod::tangent, "sphere R10");
+  EXPECT_GE(tangent.mean, 8.0);
+  EXPECT_LE(tangent.mean, 20.0);
+  // First-moment methods return nothing useful on a 1-voxel plate; plane fits get it exactly.
+  EXPECT_EQ(stats_for(NormalMethod::covariance, "plate 24x24x1").mean, 0.0);
+  EXPECT_EQ(stats_for(NormalMethod::pca, "plate 24x24x1").mean, 0.0);
+}
+
+}  // namespace
+}  // namespace voxnorm

@@ -29,11 +29,17 @@ const char* normal_method_name(NormalMethod method);
 // All methods, in the order --help and the evaluation list them.
 std::span<const NormalMethod> all_normal_methods();
 
+// How `default` sums its moments: per voxel over its neighbourhood (cost grows as r³), or for
+// the whole grid at once with running sums (cost independent of r). Both give the same result;
+// automatic picks the cheaper one.
+enum class Summation { automatic, direct, grid };
+
 struct NormalOptions {
   NormalMethod method = NormalMethod::best;
   double radius = 3.54;  // neighbourhood radius in voxels (VXLSE "RA2 range"; its TS preset is 1.7)
   ShellPolicy shell = ShellPolicy::shell26;
   unsigned threads = 0;  // 0: all cores. The result does not depend on it.
+  Summation summation = Summation::automatic;
 };
 
 // Unit outward normals for `voxels` (section coordinates) of the analysed section. Every method

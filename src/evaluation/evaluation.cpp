@@ -148,8 +148,8 @@ std::vector<TruthShape> standard_shapes(bool fast) {
   // A cube, axis-aligned: face interiors, edges (to the edge bisector) and corners (to the corner
   // bisector) are reported as separate families.
   {
-    const int lo = 6, hi = 26, size = 32;
-    auto classify = [lo, hi](int x, int y, int z, Vec3* normal) {
+    constexpr int lo = 6, hi = 26, size = 32;
+    auto classify = [](int x, int y, int z, Vec3* normal) {
       const int c[3] = {x, y, z};
       Vec3 n{0, 0, 0};
       int on = 0;
@@ -175,7 +175,7 @@ std::vector<TruthShape> standard_shapes(bool fast) {
         return n;
       };
       // Face voxels count only 5 or more cells from an edge (a ball of radius ≤ 4 sees one face).
-      s.include = [classify, kind, lo, hi](int x, int y, int z) {
+      s.include = [classify, kind](int x, int y, int z) {
         if (classify(x, y, z, nullptr) != kind) return false;
         if (kind != 1) return true;
         const int c[3] = {x, y, z};

@@ -69,12 +69,14 @@ std::unique_ptr<Estimator> make_cubed(const Surface& surface, double radius);
 std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius);
 std::unique_ptr<Estimator> make_covariance(const Surface& surface, double radius);
 std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius);
-std::unique_ptr<Estimator> make_default(const Surface& surface, double radius);
+std::unique_ptr<Estimator> make_default(const Surface& surface, double radius, Summation summation, std::size_t targets);
 
-std::unique_ptr<Estimator> make_estimator(NormalMethod method, const Surface& surface, double radius) {
+std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOptions& options, std::size_t targets) {
+  const double radius = options.radius;
+  const NormalMethod method = options.method;
   switch (method) {
     case NormalMethod::best:
-      return make_default(surface, radius);
+      return make_default(surface, radius, options.summation, targets);
     case NormalMethod::tangent:
       return std::make_unique<TangentPlaneEstimator>(surface, radius);
     case NormalMethod::neighbors:
@@ -191,7 +193,7 @@ Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n) {
 std::vector<Vec3> estimate_normals(const Surface& surface, std::span<const std::array<int, 3>> voxels,
                                    const NormalOptions& options) {
   std::vector<Vec3> normals(voxels.size());
-  const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(options.method, surface, options.radius);
+  const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(surface, options, voxels.size());
   parallel_blocks(voxels.size(), options.threads, [&](std::size_t begin, std::size_t end) {
     detail::Scratch scratch;  // one per thread: no allocation per voxel
     for (std::size_t i = begin; i < end; ++i) {

@@ -23,7 +23,8 @@ class Estimator {
   virtual Vec3 normal_at(int x, int y, int z, Scratch& scratch) const = 0;
 };
 
-std::unique_ptr<Estimator> make_estimator(NormalMethod method, const Surface& surface, double radius);
+// `targets`: how many voxels will be asked for (lets an estimator choose how to sum).
+std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOptions& options, std::size_t targets);
 
 // Offsets d with 0 < |d| ≤ radius, nearest first, with |d|.
 struct BallOffset {

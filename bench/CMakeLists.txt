@@ -9,3 +9,16 @@ target_compile_definitions(normals_bench PRIVATE VOXNORM_SHARED_DATA_DEFAULT="${
 add_executable(bench_table bench_table.cpp)
 target_link_libraries(bench_table PRIVATE voxnorm voxnorm_flags)
 target_compile_definitions(bench_table PRIVATE VOXNORM_SHARED_DATA_DEFAULT="${VOXNORM_SHARED_DATA_DIR}")
+
+# Against the peers, side by side: only when Open3D and CGAL are installed (libopen3d-dev,
+# libcgal-dev); build with `cmake --build build --target peers_bench`.
+find_package(Open3D QUIET)
+find_package(CGAL QUIET)
+if(Open3D_FOUND AND CGAL_FOUND)
+  add_executable(peers_bench peers_bench.cpp)
+  target_link_libraries(peers_bench PRIVATE voxnorm Open3D::Open3D CGAL::CGAL)
+  set_target_properties(peers_bench PROPERTIES EXCLUDE_FROM_ALL ON)
+  message(STATUS "peers_bench: Open3D ${Open3D_VERSION} and CGAL ${CGAL_VERSION} found")
+else()
+  message(STATUS "peers_bench: not built (install libopen3d-dev and libcgal-dev)")
+endif()

@@ -227,7 +227,8 @@ int main(int argc, char** argv) {
     md << "| `voxnorm normals` over all shared models, end to end | " << fmt("%.0f ms", median(all_ms)) << " | ≤ 2 s | ≤ 0.5 s |\n";
     std::filesystem::remove_all(tmp, ec);
   }
-  md << "\nThe peers benchmark (Open3D, CGAL, PCL) is not built yet.\n";
+  md << "\nThe comparison with Open3D and CGAL follows when scripts/bench.sh could build peers_bench "
+        "(it needs libopen3d-dev and libcgal-dev). PCL is not compared.\n";
   std::printf("\n%s", md.str().substr(md.str().find("## Targets")).c_str());
   if (!out_path.empty()) {
     std::ofstream(out_path) << md.str();

@@ -1,5 +1,6 @@
-// The default method's two ways of summing its moments give the same normals: per voxel over
-// the neighbourhood, and for the whole grid with running sums (cost independent of the radius).
+// The default method's three ways of summing its moments give the same normals: per voxel over
+// the neighbourhood, by pre-smoothed rows, and for the whole grid with running sums (cost
+// independent of the radius).
 #include <cmath>
 
 #include "test_support.hpp"
@@ -18,15 +19,19 @@ double max_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
 
 void expect_same(const VoxelGrid& grid, double radius) {
   const Surface surface(grid, ShellPolicy::shell26);
-  NormalOptions direct, whole_grid;
-  direct.radius = whole_grid.radius = radius;
+  NormalOptions direct, whole_grid, rows;
+  direct.radius = whole_grid.radius = rows.radius = radius;
   direct.summation = Summation::direct;
   whole_grid.summation = Summation::grid;
+  rows.summation = Summation::rows;
   const auto a = estimate_normals(surface, surface.shell(), direct);
   const auto b = estimate_normals(surface, surface.shell(), whole_grid);
+  const auto c = estimate_normals(surface, surface.shell(), rows);
   ASSERT_EQ(a.size(), b.size());
-  // Unit vectors: an absolute difference of 1e-9 is far inside the required 1e-4 relative.
+  // Unit vectors: absolute differences of 1e-9 (double sums) and 1e-5 (rows kept as floats) are
+  // inside the required 1e-4 relative.
   EXPECT_LT(max_difference(a, b), 1e-9) << "radius " << radius;
+  EXPECT_LT(max_difference(a, c), 1e-5) << "radius " << radius;
 }
 
 TEST(Summation, GridEqualsDirectOnASphere) {

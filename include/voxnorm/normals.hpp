@@ -29,10 +29,12 @@ const char* normal_method_name(NormalMethod method);
 // All methods, in the order --help and the evaluation list them.
 std::span<const NormalMethod> all_normal_methods();
 
-// How `default` sums its moments: per voxel over its neighbourhood (cost grows as r³), or for
-// the whole grid at once with running sums (cost independent of r). Both give the same result;
-// automatic picks the cheaper one.
-enum class Summation { automatic, direct, grid };
+// How `default` sums its moments: `direct` per voxel over its whole neighbourhood (cost grows as
+// r³); `rows` smooths every grid row once and folds the rows of each voxel's neighbourhood
+// (grows as r², bounded by the grid); `grid` computes the moments of the whole grid with running
+// sums (independent of r). All give the same normals (to float rounding for `rows`); automatic
+// picks the cheapest.
+enum class Summation { automatic, direct, rows, grid };
 
 struct NormalOptions {
   NormalMethod method = NormalMethod::best;

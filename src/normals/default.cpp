@@ -14,6 +14,7 @@
 // for few voxels or small radii the direct sum over the (2H+1)³ support is faster. Both give the
 // same numbers (tests check it to 1e-9).
 #include <algorithm>
+#include <span>
 
 #include "estimators.hpp"
 
@@ -25,6 +26,14 @@ struct LocalMoments {
   double mass = 0;
   Vec3 first{0, 0, 0};
   std::array<double, 6> second{};
+
+  // Adds a row at offset (dy, dz) with weight w whose x-sums are s_k = Σ b(dx)·inside·dxᵏ.
+  void add_row(double w, int dy, int dz, double s0, double s1, double s2) {
+    mass += w * s0;
+    first[0] += w * s1, first[1] += w * dy * s0, first[2] += w * dz * s0;
+    second[0] += w * s2, second[1] += w * dy * dy * s0, second[2] += w * dz * dz * s0;
+    second[3] += w * dy * s1, second[4] += w * dz * s1, second[5] += w * dy * dz * s0;
+  }
 };
 
 // Half-widths of `count` boxes (each of variance h(h+1)/3) whose summed variance is closest to
@@ -65,10 +74,77 @@ void box_pass(double* line, int begin, int end, int h, std::vector<double>& scra
 }
 
 constexpr int box_count = 5;
+// Measured on this machine (ta_omcv, one thread): the grid path costs about as much per grid cell
+// as the direct path does per 300 neighbourhood cells of a voxel.
+constexpr double grid_cost_per_cell = 300;
+
+// Smooths one grid line with the box cascade: out[t] = Σ_s b(t − s)·in[s]·s^power for t in the
+// line. A zero-padded buffer with `reach` cells on each side holds the spreading; each box is a
+// difference of prefix sums, without branches.
+class LineSmoother {
+ public:
+  // `kernel` is b tabulated over [−reach, reach].
+  LineSmoother(int length, int reach, const std::vector<int>& boxes, const std::vector<double>& kernel)
+      : length_(length), reach_(reach), boxes_(boxes), kernel_(kernel),
+        by_boxes_(5.0 * (length + 2.0 * reach) * boxes.size() < double(length) * std::min(length, 2 * reach + 1)) {
+    if (by_boxes_) {
+      buffer_.resize(static_cast<std::size_t>(length + 2 * reach));
+      prefix_.resize(buffer_.size() + 1);
+    } else {
+      buffer_.resize(static_cast<std::size_t>(length));
+    }
+  }
+
+  // Smooths one line: out[t] = Σ_s b(t − s)·in[s]·s^power for t in the line. Short lines under a
+  // wide kernel are summed with the tabulated kernel (cost length², whatever the radius);
+  // otherwise a zero-padded buffer with `reach` cells on each side holds the spreading and each
+  // box is a difference of prefix sums.
+  void smooth(const double* in, std::size_t stride, int power, double* out, std::size_t out_stride) {
+    bool any = false;
+    for (int t = 0; t < length_; ++t) any |= in[t * stride] != 0;
+    if (!any) {
+      for (int t = 0; t < length_; ++t) out[t * out_stride] = 0;
+      return;
+    }
+    if (!by_boxes_) {
+      for (int t = 0; t < length_; ++t) {
+        const double v = in[t * stride];
+        buffer_[static_cast<std::size_t>(t)] = power == 0 ? v : power == 1 ? v * t : v * t * t;
+      }
+      for (int t = 0; t < length_; ++t) {
+        double sum = 0;
+        const int s0 = std::max(0, t - reach_), s1 = std::min(length_ - 1, t + reach_);
+        for (int u = s0; u <= s1; ++u) sum += kernel_[static_cast<std::size_t>(t - u + reach_)] * buffer_[static_cast<std::size_t>(u)];
+        out[t * out_stride] = sum;
+      }
+      return;
+    }
+    std::fill(buffer_.begin(), buffer_.end(), 0.0);
+    for (int t = 0; t < length_; ++t) {
+      const double v = in[t * stride];
+      buffer_[static_cast<std::size_t>(t + reach_)] = power == 0 ? v : power == 1 ? v * t : v * t * t;
+    }
+    const long size = static_cast<long>(buffer_.size());
+    for (int h : boxes_) {
+      prefix_[0] = 0;
+      for (long i = 0; i < size; ++i) prefix_[i + 1] = prefix_[i] + buffer_[i];
+      for (long i = 0; i < size; ++i) buffer_[i] = prefix_[std::min(size, i + h + 1)] - prefix_[std::max(0L, i - h)];
+    }
+    for (int t = 0; t < length_; ++t) out[t * out_stride] = buffer_[static_cast<std::size_t>(t + reach_)];
+  }
+
+ private:
+  int length_, reach_;
+  const std::vector<int>& boxes_;
+  const std::vector<double>& kernel_;
+  bool by_boxes_;
+  std::vector<double> buffer_, prefix_;
+};
 
 class DefaultEstimator : public Estimator {
  public:
-  DefaultEstimator(const Surface& surface, double radius, Summation summation, std::size_t targets)
+  DefaultEstimator(const Surface& surface, double radius, Summation summation, std::span<const std::array<int, 3>> voxels,
+                   unsigned threads)
       : surface_(surface), boxes_(box_half_widths(radius / 2.0, box_count)) {
     for (int h : boxes_) reach_ += h;
     // b = box ∗ box ∗ box, tabulated over [−reach, reach].
@@ -88,44 +164,58 @@ class DefaultEstimator : public Estimator {
     flat_moment_ = half * total * total;
     orientation_ball_ = ball_offsets(std::min(radius, 4.0));
 
+    // Cost of each way of summing, in units of one neighbourhood cell visited by the direct sum
+    // (constants measured on this machine, ta_omcv, one thread).
     const double cells = double(surface.nx()) * surface.ny() * surface.nz();
+    const double targets = double(voxels.size());
     const double side = 2.0 * reach_ + 1;
-    const bool grid_fits = cells * 10 * sizeof(double) < 2e9;
-    use_grid_ = summation == Summation::grid ||
-                (summation == Summation::automatic && grid_fits && cells * 200 < double(targets) * side * side * side);
-    if (use_grid_) build_fields();
+    const double rows_y = std::min(side, double(surface.ny())), rows_z = std::min(side, double(surface.nz()));
+    const double direct_cost = targets * side * side * std::min(side, double(surface.nx()));
+    const double rows_cost = cells * 20 + targets * rows_y * rows_z * 4;
+    const double grid_cost = cells * grid_cost_per_cell;
+    const bool grid_fits = cells * 7 * sizeof(double) < 4e9;  // peak: about 7 doubles per cell
+    strategy_ = summation;
+    if (summation == Summation::automatic) {
+      strategy_ = Summation::rows;
+      if (direct_cost < rows_cost) strategy_ = Summation::direct;
+      if (grid_fits && grid_cost < std::min(direct_cost, rows_cost)) strategy_ = Summation::grid;
+    }
+    if (strategy_ == Summation::grid) build_fields(voxels, threads);
+    if (strategy_ == Summation::rows) build_rows(threads);
   }
 
   Vec3 normal_at(int x, int y, int z, Scratch&) const override {
-    return normal_from(use_grid_ ? from_fields(x, y, z) : direct(x, y, z), x, y, z);
+    const LocalMoments m = strategy_ == Summation::grid ? from_fields(x, y, z)
+                           : strategy_ == Summation::rows ? from_rows(x, y, z)
+                                                          : direct(x, y, z);
+    return normal_from(m, x, y, z);
   }
 
   LocalMoments direct(int x, int y, int z) const {
+    // Separable weight: along each row (fixed dy, dz) sum b(dx)·(1, dx, dx²) over the solid
+    // cells, then fold the row in with its dy, dz factors.
     LocalMoments m;
-    for (int dz = -reach_; dz <= reach_; ++dz) {
-      const int pz = z + dz;
-      if (pz < 0 || pz >= surface_.nz()) continue;
-      for (int dy = -reach_; dy <= reach_; ++dy) {
-        const int py = y + dy;
-        if (py < 0 || py >= surface_.ny()) continue;
-        const double wyz = weight(dy) * weight(dz);
-        for (int dx = -reach_; dx <= reach_; ++dx) {
-          const int px = x + dx;
-          if (px < 0 || px >= surface_.nx() || !surface_.inside(px, py, pz)) continue;
-          const double w = wyz * weight(dx);
-          m.mass += w;
-          m.first[0] += w * dx, m.first[1] += w * dy, m.first[2] += w * dz;
-          m.second[0] += w * dx * dx, m.second[1] += w * dy * dy, m.second[2] += w * dz * dz;
-          m.second[3] += w * dx * dy, m.second[4] += w * dx * dz, m.second[5] += w * dy * dz;
+    const int x0 = std::max(-reach_, -x), x1 = std::min(reach_, surface_.nx() - 1 - x);
+    for (int dz = std::max(-reach_, -z); dz <= std::min(reach_, surface_.nz() - 1 - z); ++dz) {
+      for (int dy = std::max(-reach_, -y); dy <= std::min(reach_, surface_.ny() - 1 - y); ++dy) {
+        double s0 = 0, s1 = 0, s2 = 0;
+        for (int dx = x0; dx <= x1; ++dx) {
+          if (!surface_.inside(x + dx, y + dy, z + dz)) continue;
+          const double w = weight(dx);
+          s0 += w, s1 += w * dx, s2 += w * dx * dx;
         }
+        if (s0 == 0) continue;
+        m.add_row(weight(dy) * weight(dz), dy, dz, s0, s1, s2);
       }
     }
     return m;
   }
 
   LocalMoments from_fields(int x, int y, int z) const {
-    const std::size_t i = index(x, y, z);
-    auto f = [&](int k) { return fields_[k][i]; };
+    const int t = slot_[index(x, y, z)];
+    if (t < 0) return direct(x, y, z);  // not among the voxels the fields were built for
+    const auto& field = target_fields_[static_cast<std::size_t>(t)];
+    auto f = [&](int k) { return field[k]; };
     const double s0 = f(0), sx = f(1), sy = f(2), sz = f(3);
     LocalMoments m;
     m.mass = s0;
@@ -139,7 +229,47 @@ class DefaultEstimator : public Estimator {
     return m;
   }
 
-  bool uses_grid() const { return use_grid_; }
+  // Rows: every grid row smoothed along x once (local moments Σ b(dx)·inside·dxᵏ, k ≤ 2, stored
+  // as floats: 12 bytes per cell), then each voxel folds in the rows of its y-z neighbourhood.
+  void build_rows(unsigned threads) {
+    const int nx = surface_.nx(), ny = surface_.ny(), nz = surface_.nz();
+    const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz;
+    rows_.assign(3 * cells, 0.0f);
+    parallel_for(static_cast<std::size_t>(ny) * nz, threads, 64, [&](std::size_t begin, std::size_t end) {
+      LineSmoother smoother(nx, reach_, boxes_, weights_);
+      std::vector<double> line(static_cast<std::size_t>(nx)), out[3];
+      for (auto& o : out) o.assign(static_cast<std::size_t>(nx), 0.0);
+      for (std::size_t r = begin; r < end; ++r) {
+        const int y = static_cast<int>(r % ny), z = static_cast<int>(r / ny);
+        bool any = false;
+        for (int x = 0; x < nx; ++x) any |= (line[x] = surface_.inside(x, y, z) ? 1.0 : 0.0) != 0;
+        if (!any) continue;
+        for (int k = 0; k < 3; ++k) {
+          std::fill(out[k].begin(), out[k].end(), 0.0);
+          smoother.smooth(line.data(), 1, k, out[k].data(), 1);
+        }
+        float* row = rows_.data() + 3 * index(0, y, z);
+        for (int x = 0; x < nx; ++x) {  // absolute powers of p → powers of d = p − x
+          row[3 * x + 0] = static_cast<float>(out[0][x]);
+          row[3 * x + 1] = static_cast<float>(out[1][x] - x * out[0][x]);
+          row[3 * x + 2] = static_cast<float>(out[2][x] - 2.0 * x * out[1][x] + double(x) * x * out[0][x]);
+        }
+      }
+    });
+  }
+
+  LocalMoments from_rows(int x, int y, int z) const {
+    LocalMoments m;
+    for (int dz = std::max(-reach_, -z); dz <= std::min(reach_, surface_.nz() - 1 - z); ++dz) {
+      for (int dy = std::max(-reach_, -y); dy <= std::min(reach_, surface_.ny() - 1 - y); ++dy) {
+        const float* cell = rows_.data() + 3 * index(x, y + dy, z + dz);
+        const double s0 = cell[0], s1 = cell[1], s2 = cell[2];
+        if (s0 == 0) continue;
+        m.add_row(weight(dy) * weight(dz), dy, dz, s0, s1, s2);
+      }
+    }
+    return m;
+  }
 
  private:
   double weight(int k) const { return weights_[static_cast<std::size_t>(k + reach_)]; }
@@ -147,44 +277,55 @@ class DefaultEstimator : public Estimator {
     return static_cast<std::size_t>(x) + static_cast<std::size_t>(surface_.nx()) * (y + static_cast<std::size_t>(surface_.ny()) * z);
   }
 
-  // The ten fields Σ_p w(p − c)·inside(p)·P(p) for P ∈ {1, x, y, z, x², y², z², xy, xz, yz},
-  // by three running box sums along each axis. Inputs live in the grid and outputs are needed
-  // only in it, so every 1-D pass can stay on one grid line (with a margin for the spreading).
-  void build_fields() {
-    const int n[3] = {surface_.nx(), surface_.ny(), surface_.nz()};
-    const std::size_t cells = static_cast<std::size_t>(n[0]) * n[1] * n[2];
-    for (auto& field : fields_) field.assign(cells, 0.0);
-    for (int z = 0; z < n[2]; ++z)
-      for (int y = 0; y < n[1]; ++y)
-        for (int x = 0; x < n[0]; ++x) {
-          if (!surface_.inside(x, y, z)) continue;
-          const std::size_t i = index(x, y, z);
-          const double values[10] = {1, double(x), double(y), double(z), double(x) * x, double(y) * y,
-                                     double(z) * z, double(x) * y, double(x) * z, double(y) * z};
-          for (int k = 0; k < 10; ++k) fields_[k][i] = values[k];
-        }
-    std::vector<double> buffer, scratch;
-    const std::size_t stride[3] = {1, static_cast<std::size_t>(n[0]), static_cast<std::size_t>(n[0]) * n[1]};
-    for (int axis = 0; axis < 3; ++axis) {
-      const int length = n[axis];
-      const int a1 = axis == 0 ? 1 : 0, a2 = axis == 2 ? 1 : 2;
-      buffer.assign(static_cast<std::size_t>(length + 2 * reach_), 0.0);
-      double* line = buffer.data() + reach_;
-      for (auto& field : fields_) {
-        for (int v = 0; v < n[a2]; ++v)
-          for (int u = 0; u < n[a1]; ++u) {
-            const std::size_t base = u * stride[a1] + v * stride[a2];
-            std::fill(buffer.begin(), buffer.end(), 0.0);
-            for (int t = 0; t < length; ++t) line[t] = field[base + t * stride[axis]];
-            int begin = 0, end = length;
-            for (int h : boxes_) {
-              box_pass(line, begin, end, h, scratch);
-              begin -= h, end += h;
-            }
-            for (int t = 0; t < length; ++t) field[base + t * stride[axis]] = line[t];
-          }
+  // The ten sums Σ_p w(p − c)·inside(p)·P(p) for P = xᵃ·yᵇ·zᶜ, (a, b, c) in the order of
+  // from_fields, at every target voxel. The weight is separable, so each is three 1-D smoothings,
+  // and the polynomial factors of the other axes are constant along a line: along x only
+  // xᵃ·inside (a ≤ 2) needs smoothing (3 lines), along y the six yᵇ·A_a, along z the ten
+  // zᶜ·B_ab. Inputs live in the grid and outputs are needed only there, so every 1-D pass stays
+  // on one grid line. The x and y passes run slice by slice (A lives one slice at a time), the z
+  // pass column by column, keeping only the target voxels' values.
+  void build_fields(std::span<const std::array<int, 3>> targets, unsigned threads) {
+    const int nx = surface_.nx(), ny = surface_.ny(), nz = surface_.nz();
+    const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz, slice = static_cast<std::size_t>(nx) * ny;
+    slot_.assign(cells, -1);
+    for (std::size_t t = 0; t < targets.size(); ++t) slot_[index(targets[t][0], targets[t][1], targets[t][2])] = static_cast<int>(t);
+    target_fields_.assign(targets.size(), {});
+
+    // (source A index, power of y) for the six B fields.
+    static constexpr int b_jobs[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 0}, {1, 1}, {2, 0}};
+    std::array<std::vector<double>, 6> b_fields;
+    for (auto& f : b_fields) f.resize(cells);
+    parallel_for(static_cast<std::size_t>(nz), threads, 1, [&](std::size_t begin, std::size_t end) {
+      LineSmoother along_x(nx, reach_, boxes_, weights_), along_y(ny, reach_, boxes_, weights_);
+      std::vector<double> occupancy(slice), a_fields[3];
+      for (auto& f : a_fields) f.resize(slice);
+      for (std::size_t z = begin; z < end; ++z) {
+        for (int y = 0; y < ny; ++y)
+          for (int x = 0; x < nx; ++x) occupancy[y * nx + x] = surface_.inside(x, y, static_cast<int>(z)) ? 1.0 : 0.0;
+        for (int y = 0; y < ny; ++y)
+          for (int k = 0; k < 3; ++k) along_x.smooth(occupancy.data() + y * nx, 1, k, a_fields[k].data() + y * nx, 1);
+        for (int x = 0; x < nx; ++x)
+          for (int j = 0; j < 6; ++j)
+            along_y.smooth(a_fields[b_jobs[j][0]].data() + x, nx, b_jobs[j][1], b_fields[j].data() + z * slice + x, nx);
       }
-    }
+    });
+    // (source B index, power of z) for the ten fields, in from_fields order:
+    // 1, x, y, z, x², y², z², xy, xz, yz.
+    static constexpr int z_jobs[10][2] = {{0, 0}, {3, 0}, {1, 0}, {0, 1}, {5, 0}, {2, 0}, {0, 2}, {4, 0}, {3, 1}, {1, 1}};
+    parallel_for(slice, threads, 16, [&](std::size_t begin, std::size_t end) {
+      LineSmoother along_z(nz, reach_, boxes_, weights_);
+      std::vector<double> column(static_cast<std::size_t>(nz));
+      for (std::size_t c = begin; c < end; ++c) {
+        bool wanted = false;
+        for (int z = 0; z < nz && !wanted; ++z) wanted = slot_[c + z * slice] >= 0;
+        if (!wanted) continue;
+        for (int j = 0; j < 10; ++j) {
+          along_z.smooth(b_fields[z_jobs[j][0]].data() + c, slice, z_jobs[j][1], column.data(), 1);
+          for (int z = 0; z < nz; ++z)
+            if (const int t = slot_[c + z * slice]; t >= 0) target_fields_[static_cast<std::size_t>(t)][j] = column[z];
+        }
+      }
+    });
   }
 
   Vec3 normal_from(const LocalMoments& m, int x, int y, int z) const {
@@ -217,14 +358,17 @@ class DefaultEstimator : public Estimator {
   std::vector<double> weights_;
   double flat_moment_ = 0;
   std::vector<BallOffset> orientation_ball_;
-  bool use_grid_ = false;
-  std::array<std::vector<double>, 10> fields_;
+  Summation strategy_ = Summation::direct;
+  std::vector<int> slot_;  // per cell: its index among the targets, or −1
+  std::vector<std::array<double, 10>> target_fields_;
+  std::vector<float> rows_;
 };
 
 }  // namespace
 
-std::unique_ptr<Estimator> make_default(const Surface& surface, double radius, Summation summation, std::size_t targets) {
-  return std::make_unique<DefaultEstimator>(surface, radius, summation, targets);
+std::unique_ptr<Estimator> make_default(const Surface& surface, double radius, Summation summation,
+                                        std::span<const std::array<int, 3>> voxels, unsigned threads) {
+  return std::make_unique<DefaultEstimator>(surface, radius, summation, voxels, threads);
 }
 
 }  // namespace voxnorm::detail

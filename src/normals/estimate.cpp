@@ -2,7 +2,6 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
 #include "estimators.hpp"
 
@@ -14,23 +13,6 @@ constexpr NormalMethod methods[] = {NormalMethod::best,     NormalMethod::tangen
                                      NormalMethod::pca};
 using detail::normalized_or_zero;
 
-// Runs fn(begin, end) over [0, count) split in contiguous blocks, one per thread.
-template <typename Fn>
-void parallel_blocks(std::size_t count, unsigned threads, Fn fn) {
-  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
-  threads = static_cast<unsigned>(std::min<std::size_t>(threads, std::max<std::size_t>(1, count / 256)));
-  if (threads <= 1) {
-    fn(std::size_t{0}, count);
-    return;
-  }
-  std::vector<std::thread> pool;
-  const std::size_t block = (count + threads - 1) / threads;
-  for (unsigned t = 0; t < threads; ++t) {
-    const std::size_t begin = std::min(count, t * block), end = std::min(count, begin + block);
-    pool.emplace_back([=, &fn] { fn(begin, end); });
-  }
-  for (auto& th : pool) th.join();
-}
 
 }  // namespace
 
@@ -69,14 +51,16 @@ std::unique_ptr<Estimator> make_cubed(const Surface& surface, double radius);
 std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius);
 std::unique_ptr<Estimator> make_covariance(const Surface& surface, double radius);
 std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius);
-std::unique_ptr<Estimator> make_default(const Surface& surface, double radius, Summation summation, std::size_t targets);
+std::unique_ptr<Estimator> make_default(const Surface& surface, double radius, Summation summation,
+                                        std::span<const std::array<int, 3>> voxels, unsigned threads);
 
-std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOptions& options, std::size_t targets) {
+std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOptions& options,
+                                          std::span<const std::array<int, 3>> voxels) {
   const double radius = options.radius;
   const NormalMethod method = options.method;
   switch (method) {
     case NormalMethod::best:
-      return make_default(surface, radius, options.summation, targets);
+      return make_default(surface, radius, options.summation, voxels, options.threads);
     case NormalMethod::tangent:
       return std::make_unique<TangentPlaneEstimator>(surface, radius);
     case NormalMethod::neighbors:
@@ -193,8 +177,8 @@ Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n) {
 std::vector<Vec3> estimate_normals(const Surface& surface, std::span<const std::array<int, 3>> voxels,
                                    const NormalOptions& options) {
   std::vector<Vec3> normals(voxels.size());
-  const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(surface, options, voxels.size());
-  parallel_blocks(voxels.size(), options.threads, [&](std::size_t begin, std::size_t end) {
+  const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(surface, options, voxels);
+  detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::Scratch scratch;  // one per thread: no allocation per voxel
     for (std::size_t i = begin; i < end; ++i) {
       normals[i] = estimator->normal_at(voxels[i][0], voxels[i][1], voxels[i][2], scratch);

@@ -4,7 +4,9 @@
 
 #include <array>
 #include <cmath>
+#include <algorithm>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include "voxnorm/normals.hpp"
@@ -23,8 +25,9 @@ class Estimator {
   virtual Vec3 normal_at(int x, int y, int z, Scratch& scratch) const = 0;
 };
 
-// `targets`: how many voxels will be asked for (lets an estimator choose how to sum).
-std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOptions& options, std::size_t targets);
+// `voxels`: the voxels that will be asked for (lets an estimator choose how to sum, and prepare).
+std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOptions& options,
+                                          std::span<const std::array<int, 3>> voxels);
 
 // Offsets d with 0 < |d| ≤ radius, nearest first, with |d|.
 struct BallOffset {
@@ -77,6 +80,43 @@ Vec3 prefer_sky(Vec3 n);
 // plane through the voxel that holds more outside cells of the ball wins (a thin wall, open on
 // both sides, falls back to prefer_sky).
 Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n);
+
+// Mass, first and second moments of a set of offsets, and their covariance.
+struct OffsetMoments {
+  double count = 0;
+  Vec3 first{0, 0, 0};
+  std::array<double, 9> second{};
+  void add(int dx, int dy, int dz) {
+    const double d[3] = {double(dx), double(dy), double(dz)};
+    count += 1;
+    for (int a = 0; a < 3; ++a) {
+      first[a] += d[a];
+      for (int b = 0; b < 3; ++b) second[3 * a + b] += d[a] * d[b];
+    }
+  }
+  std::array<double, 9> covariance() const {
+    std::array<double, 9> c{};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) c[3 * a + b] = second[3 * a + b] / count - first[a] * first[b] / (count * count);
+    return c;
+  }
+};
+
+// Runs fn(begin, end) over [0, count) in contiguous blocks, one per thread (0 = all cores), with
+// at least `min_per_thread` items each. Which thread does which block never changes a result.
+template <typename Fn>
+void parallel_for(std::size_t count, unsigned threads, std::size_t min_per_thread, Fn fn) {
+  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  threads = static_cast<unsigned>(std::min<std::size_t>(threads, std::max<std::size_t>(1, count / min_per_thread)));
+  if (threads <= 1) return fn(std::size_t{0}, count);
+  std::vector<std::thread> pool;
+  const std::size_t block = (count + threads - 1) / threads;
+  for (unsigned t = 0; t < threads; ++t) {
+    const std::size_t begin = std::min(count, t * block), end = std::min(count, begin + block);
+    pool.emplace_back([=, &fn] { fn(begin, end); });
+  }
+  for (auto& th : pool) th.join();
+}
 
 // Unit eigenvector of the smallest eigenvalue of a symmetric 3×3 matrix (row-major).
 Vec3 smallest_eigenvector(const std::array<double, 9>& m, double* smallest = nullptr, double* middle = nullptr);

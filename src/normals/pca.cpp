@@ -10,24 +10,12 @@ class PcaEstimator : public Estimator {
  public:
   PcaEstimator(const Surface& surface, double radius) : surface_(surface), ball_(ball_offsets(radius)) {}
   Vec3 normal_at(int x, int y, int z, Scratch&) const override {
-    double count = 0;
-    Vec3 first{0, 0, 0};
-    std::array<double, 9> second{};
-    auto add = [&](int dx, int dy, int dz) {
-      const double d[3] = {double(dx), double(dy), double(dz)};
-      count += 1;
-      for (int a = 0; a < 3; ++a) {
-        first[a] += d[a];
-        for (int b = 0; b < 3; ++b) second[3 * a + b] += d[a] * d[b];
-      }
-    };
-    if (face_exposed(x, y, z)) add(0, 0, 0);
+    OffsetMoments m;
+    if (face_exposed(x, y, z)) m.add(0, 0, 0);
     for (const BallOffset& o : ball_)
-      if (in_grid(surface_, x + o.dx, y + o.dy, z + o.dz) && face_exposed(x + o.dx, y + o.dy, z + o.dz)) add(o.dx, o.dy, o.dz);
-    if (count < 3) return local_mass_fallback(surface_, x, y, z);
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) second[3 * a + b] = second[3 * a + b] / count - first[a] * first[b] / (count * count);
-    return orient_to_outside(surface_, ball_, x, y, z, smallest_eigenvector(second));
+      if (in_grid(surface_, x + o.dx, y + o.dy, z + o.dz) && face_exposed(x + o.dx, y + o.dy, z + o.dz)) m.add(o.dx, o.dy, o.dz);
+    if (m.count < 3) return local_mass_fallback(surface_, x, y, z);
+    return orient_to_outside(surface_, ball_, x, y, z, smallest_eigenvector(m.covariance()));
   }
 
  private:

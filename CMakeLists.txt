@@ -31,6 +31,11 @@ endif()
 if(VOXNORM_SANITIZE)
   target_compile_options(voxnorm_flags INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(voxnorm_flags INTERFACE -fsanitize=address,undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC documents -Wmaybe-uninitialized as unreliable under -fsanitize; with ASan it reports
+    # false positives inside libstdc++ (<regex>, std::function).
+    target_compile_options(voxnorm_flags INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 
 add_subdirectory(src)

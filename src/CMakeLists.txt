@@ -30,6 +30,7 @@ target_link_libraries(voxnorm PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen>)
 # cmake/voxnormConfig.cmake.in).
 find_package(PNG REQUIRED)
 target_link_libraries(voxnorm PRIVATE PNG::PNG)
+target_include_directories(voxnorm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(voxnorm PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -22,7 +22,8 @@ class Surface {
  public:
   enum Label : std::uint8_t { outside = 0, solid = 1, cavity = 2, shell_flag = 4 };
 
-  Surface(const VoxelGrid& grid, ShellPolicy policy);
+  // `threads`: 0 = all cores; the result does not depend on it.
+  Surface(const VoxelGrid& grid, ShellPolicy policy, unsigned threads = 0);
 
   int nx() const { return nx_; }
   int ny() const { return ny_; }

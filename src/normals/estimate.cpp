@@ -190,7 +190,7 @@ std::vector<Vec3> estimate_normals(const Surface& surface, std::span<const std::
 SectionNormalStats recompute_section_normals(Section& section, const NormalTable& table,
                                              const NormalOptions& options, bool only_missing) {
   SectionNormalStats stats;
-  const Surface surface(section.grid, options.shell);
+  const Surface surface(section.grid, options.shell, options.threads);
   const NormalTable* old_table = NormalTable::for_type(section.normal_type);
   const bool table_changes = old_table != &table;
   stats.surface_voxels = surface.shell().size();
@@ -213,11 +213,14 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
         }
       }
   const std::vector<Vec3> normals = estimate_normals(surface, targets, options);
+  std::vector<std::uint8_t> indices(targets.size());
+  detail::parallel_for(targets.size(), options.threads, 1024, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) indices[i] = table.nearest(normals[i]);
+  });
   for (std::size_t i = 0; i < targets.size(); ++i) {
     Voxel& v = grid.at(targets[i][0], targets[i][1], targets[i][2]);
-    const std::uint8_t index = table.nearest(normals[i]);
-    stats.changed += index != v.normal;
-    v.normal = index;
+    stats.changed += indices[i] != v.normal;
+    v.normal = indices[i];
   }
   for (const auto& p : keep) {
     Voxel& v = grid.at(p[0], p[1], p[2]);

@@ -10,15 +10,9 @@ namespace {
 
 using test::run_cli;
 
-// Writes the bundled example (demo.vxl + demo.hva) into `dir`.
-std::filesystem::path write_example(const test::ScratchDir& dir, const std::string& name = "demo") {
-  const ExampleModel ex = make_example_model();
-  test::write_bytes(dir / (name + ".vxl"), write_vxl(ex.model));
-  test::write_bytes(dir / (name + ".hva"), write_hva(ex.animation));
-  return dir / (name + ".vxl");
-}
+using test::write_example;
 
-std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+using test::q;
 
 TEST(Cli, NoArgumentsIsUsageError) {
   test::ScratchDir dir;

@@ -11,7 +11,7 @@ namespace voxnorm {
 namespace {
 
 using test::run_cli;
-std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+using test::q;
 
 TEST(EvalCli, JsonHasEveryFamilyForEachMethod) {
   test::ScratchDir dir;

@@ -10,14 +10,9 @@ namespace voxnorm {
 namespace {
 
 using test::run_cli;
-std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+using test::q;
 
-std::filesystem::path write_example(const test::ScratchDir& dir, const std::string& name = "demo") {
-  const ExampleModel ex = make_example_model();
-  test::write_bytes(dir / (name + ".vxl"), write_vxl(ex.model));
-  test::write_bytes(dir / (name + ".hva"), write_hva(ex.animation));
-  return dir / (name + ".vxl");
-}
+using test::write_example;
 
 // `after` must equal `before` in every byte except normal bytes: rebuilding `before` with the
 // normal indices of `after` has to give exactly `after`'s bytes. Returns how many normals differ.

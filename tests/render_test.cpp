@@ -15,7 +15,7 @@ namespace {
 
 using test::run_cli;
 
-std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+using test::q;
 
 // A palette where index 1 is white, 2 red, 3 green, 4 blue (the rest black).
 Palette test_palette() {

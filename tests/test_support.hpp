@@ -15,6 +15,7 @@
 
 #include "voxnorm/formats.hpp"
 #include "voxnorm/model.hpp"
+#include "voxnorm/shapes.hpp"
 
 namespace voxnorm::test {
 
@@ -121,5 +122,16 @@ class ScratchDir {
  private:
   std::filesystem::path path_;
 };
+
+// A path quoted for the shell command lines of run_cli.
+inline std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+// Writes the bundled example (NAME.vxl + NAME.hva) into `dir`; returns the .vxl path.
+inline std::filesystem::path write_example(const ScratchDir& dir, const std::string& name = "demo") {
+  const ExampleModel ex = make_example_model();
+  write_bytes(dir / (name + ".vxl"), write_vxl(ex.model));
+  write_bytes(dir / (name + ".hva"), write_hva(ex.animation));
+  return dir / (name + ".vxl");
+}
 
 }  // namespace voxnorm::test

@@ -56,14 +56,13 @@ class TangentPlaneEstimator : public Estimator {
   TangentPlaneEstimator(const Surface& surface, double radius);
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override;
   std::size_t cache_cells() const { return kernel_.size(); }
-  std::size_t ball_cells() const { return ball_.size(); }
+  std::size_t ball_cells() const { return ball_cells_; }
 
  private:
   const Surface& surface_;
   int reach_;                 // ⌊r⌋: the kernel cache spans (2⌊r⌋+1)³ cells
   std::vector<Vec3> kernel_;  // (c−p)/|c−p|³ for offsets d = p − c with 0 < |d| ≤ r, else 0
-  std::vector<std::array<int, 3>> ball_;  // offsets with a non-zero kernel, in cache order
-  std::vector<int> ball_cache_index_;
+  std::size_t ball_cells_ = 0;  // offsets with a non-zero kernel
 };
 
 // Points away from the solid mass of the 26 neighbours, else along the open faces, else +z:

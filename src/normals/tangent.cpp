@@ -1,5 +1,6 @@
 // The paper's tangent-plane normals ("Finding Surface Normals From Voxels", §2.3-2.5), following
 // Voxel Section Editor III where the paper leaves a gap (../shared/docs/normal-estimation.md §1.3).
+#include <algorithm>
 #include <cmath>
 
 #include "estimators.hpp"
@@ -29,8 +30,7 @@ TangentPlaneEstimator::TangentPlaneEstimator(const Surface& surface, double radi
         const double inv3 = 1.0 / (d2 * std::sqrt(d2));
         const int index = (dx + reach_) + side * ((dy + reach_) + side * (dz + reach_));
         kernel_[index] = {-dx * inv3, -dy * inv3, -dz * inv3};
-        ball_.push_back({dx, dy, dz});
-        ball_cache_index_.push_back(index);
+        ++ball_cells_;
       }
 }
 
@@ -39,15 +39,19 @@ Vec3 TangentPlaneEstimator::normal_at(int x, int y, int z, Scratch& scratch) con
   // §2.3: the neighbourhood is the surface voxels in the ball (VXLSE 1.4x: the shell cells).
   selection.clear();
   Vec3 variation{0, 0, 0};
-  for (std::size_t i = 0; i < ball_.size(); ++i) {
-    const auto& d = ball_[i];
-    const int px = x + d[0], py = y + d[1], pz = z + d[2];
-    if (px < 0 || py < 0 || pz < 0 || px >= surface_.nx() || py >= surface_.ny() || pz >= surface_.nz()) continue;
-    if (!surface_.in_shell(px, py, pz)) continue;
-    selection.push_back(static_cast<int>(i));
-    const Vec3& k = kernel_[ball_cache_index_[i]];
-    for (int a = 0; a < 3; ++a) variation[a] += std::abs(k[a]);  // Σ positive − Σ negative
-  }
+  // The ball, clipped to the section's grid (same order as the cache: z, then y, then x), so a
+  // large radius costs at most the grid's cells per voxel, not the whole ball's.
+  const int side = 2 * reach_ + 1;
+  for (int dz = std::max(-reach_, -z); dz <= std::min(reach_, surface_.nz() - 1 - z); ++dz)
+    for (int dy = std::max(-reach_, -y); dy <= std::min(reach_, surface_.ny() - 1 - y); ++dy)
+      for (int dx = std::max(-reach_, -x); dx <= std::min(reach_, surface_.nx() - 1 - x); ++dx) {
+        if (!surface_.in_shell(x + dx, y + dy, z + dz)) continue;
+        const int index = (dx + reach_) + side * ((dy + reach_) + side * (dz + reach_));
+        const Vec3& k = kernel_[index];
+        if (k[0] == 0 && k[1] == 0 && k[2] == 0) continue;  // outside the ball, or the voxel itself
+        selection.push_back(index);
+        for (int a = 0; a < 3; ++a) variation[a] += std::abs(k[a]);  // Σ positive − Σ negative
+      }
   if (selection.empty()) return local_mass_fallback(surface_, x, y, z);  // isolated voxel
 
   // The two axes of highest variation are "locked": the plane spreads along them.
@@ -61,9 +65,9 @@ Vec3 TangentPlaneEstimator::normal_at(int x, int y, int z, Scratch& scratch) con
   // 1.37 and 1.4x); cells on a split line belong to both halves, as in VXLSE. The third axis is
   // integrated whole.
   Vec3 south_west{0, 0, 0}, north_west{0, 0, 0}, south_east{0, 0, 0}, north_east{0, 0, 0};
-  for (int i : selection) {
-    const auto& d = ball_[i];
-    const Vec3& k = kernel_[ball_cache_index_[i]];
+  for (int index : selection) {
+    const int d[3] = {index % side - reach_, (index / side) % side - reach_, index / (side * side) - reach_};
+    const Vec3& k = kernel_[index];
     auto add = [&k](Vec3& v) {
       for (int a = 0; a < 3; ++a) v[a] += k[a];
     };

@@ -16,6 +16,7 @@ add_library(voxnorm STATIC
   normals/covariance.cpp
   normals/pca.cpp
   normals/default.cpp
+  normals/smoothing.cpp
   evaluation/evaluation.cpp
   evaluation/mesh.cpp
   render/render.cpp

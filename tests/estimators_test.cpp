@@ -43,9 +43,37 @@ TEST(Estimators, DefaultOnSmoothShapes) {
   const ErrorStats thin_torus = stats_for(NormalMethod::best, "torus a4");
   EXPECT_LE(thin_torus.mean, 3.0);
   EXPECT_EQ(thin_torus.flips, 0u);
-  // Not yet at the required 1.5° (measured 1.76° / 1.89°): guard the current level.
   EXPECT_LE(stats_for(NormalMethod::best, "torus a6").mean, 2.0);
-  EXPECT_LE(stats_for(NormalMethod::best, "ellipsoid 14").mean, 2.2);
+  EXPECT_LE(stats_for(NormalMethod::best, "ellipsoid 14").mean, 2.0);
+  const ErrorStats bowl = stats_for(NormalMethod::best, "bowl t3");
+  EXPECT_LE(bowl.mean, 3.0);
+  EXPECT_EQ(bowl.flips, 0u);
+}
+
+// The accuracy issue's required column for `default`, on the whole standard shape set (a few
+// seconds: `default` only), per family as `voxnorm eval` reports it.
+TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
+  const NormalMethod best[] = {NormalMethod::best};
+  const std::vector<EvaluationRow> rows = evaluate(standard_shapes(false), best, 3.54);
+  std::map<std::string, EvaluationRow> by_family;
+  for (const EvaluationRow& r : rows) by_family[r.family] = r;
+  for (const char* smooth : {"sphere", "torus", "ellipsoid"}) {
+    SCOPED_TRACE(smooth);
+    ASSERT_TRUE(by_family.count(smooth));
+    EXPECT_LE(by_family[smooth].raw.mean, 1.5);
+    EXPECT_LE(by_family[smooth].raw.p95, 4.0);
+  }
+  for (const auto& [family, r] : by_family) {
+    SCOPED_TRACE(family);
+    EXPECT_EQ(r.raw.flips, 0u);
+    if (family == "cube-edge") continue;  // sharp edges have no target (reported apart)
+    EXPECT_LE(r.ra2.mean - r.ra2_floor, 0.3);
+    EXPECT_LE(r.ts.mean - r.ts_floor, 0.3);
+  }
+  EXPECT_LE(by_family["bowl"].raw.mean, 3.0);
+  EXPECT_LE(by_family["plate"].raw.max, 1.0);
+  EXPECT_EQ(by_family["cube-face"].raw.max, 0.0);
+  EXPECT_LE(by_family["cube-corner"].raw.max, 2.0);
 }
 
 TEST(Estimators, DefaultOnPlatesAndCubes) {

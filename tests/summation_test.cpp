@@ -1,37 +1,48 @@
-// The default method's three ways of summing its moments give the same normals: per voxel over
-// the neighbourhood, by pre-smoothed rows, and for the whole grid with running sums (cost
-// independent of the radius).
+// The default method's three ways of summing its moments give the same moments at every scale:
+// per voxel over the neighbourhood, by pre-smoothed rows, and for the whole grid with running
+// sums (cost independent of the radius).
 #include <cmath>
 
 #include "test_support.hpp"
+#include "normals/estimators.hpp"
 #include "voxnorm/normals.hpp"
 #include "voxnorm/shapes.hpp"
 
 namespace voxnorm {
 namespace {
 
-double max_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+// Largest difference between two sets of moments, relative to the largest magnitude of each
+// quantity over the voxels.
+double relative_difference(const std::vector<std::array<double, 10>>& a, const std::vector<std::array<double, 10>>& b) {
   double worst = 0;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(a[i][k] - b[i][k]));
+  for (int k = 0; k < 10; ++k) {
+    double scale = 0;
+    for (const auto& m : a) scale = std::max(scale, std::abs(m[k]));
+    if (scale == 0) continue;
+    for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::abs(a[i][k] - b[i][k]) / scale);
+  }
   return worst;
 }
 
+// Every scale `default` uses at this radius (σ = r/2 and 0.7, 0.5 of it), each summed the three ways.
 void expect_same(const VoxelGrid& grid, double radius) {
   const Surface surface(grid, ShellPolicy::shell26);
-  NormalOptions direct, whole_grid, rows;
-  direct.radius = whole_grid.radius = rows.radius = radius;
-  direct.summation = Summation::direct;
-  whole_grid.summation = Summation::grid;
-  rows.summation = Summation::rows;
-  const auto a = estimate_normals(surface, surface.shell(), direct);
-  const auto b = estimate_normals(surface, surface.shell(), whole_grid);
-  const auto c = estimate_normals(surface, surface.shell(), rows);
-  ASSERT_EQ(a.size(), b.size());
-  // Unit vectors: absolute differences of 1e-9 (double sums) and 1e-5 (rows kept as floats) are
-  // inside the required 1e-4 relative.
-  EXPECT_LT(max_difference(a, b), 1e-9) << "radius " << radius;
-  EXPECT_LT(max_difference(a, c), 1e-5) << "radius " << radius;
+  for (double ratio : {0.5, 0.7, 1.0}) {
+    const double sigma = radius / 2 * ratio;
+    const auto a = detail::default_scale_moments(surface, surface.shell(), sigma, Summation::direct, 2);
+    const auto b = detail::default_scale_moments(surface, surface.shell(), sigma, Summation::grid, 2);
+    const auto c = detail::default_scale_moments(surface, surface.shell(), sigma, Summation::rows, 2);
+    ASSERT_EQ(a.size(), b.size());
+    // Double sums agree to rounding; rows are kept as floats (about 1e-7 relative). Both are
+    // inside the required 1e-4 relative.
+    EXPECT_LT(relative_difference(a, b), 1e-9) << "radius " << radius << " sigma " << sigma;
+    EXPECT_LT(relative_difference(a, c), 1e-5) << "radius " << radius << " sigma " << sigma;
+  }
+  // And the normals that come out agree for any thread count.
+  NormalOptions one, two;
+  one.radius = two.radius = radius;
+  one.threads = 1, two.threads = 2;
+  EXPECT_EQ(estimate_normals(surface, surface.shell(), one), estimate_normals(surface, surface.shell(), two));
 }
 
 TEST(Summation, GridEqualsDirectOnASphere) {

@@ -34,6 +34,12 @@ struct ErrorStats {
 
 ErrorStats error_stats(std::vector<double> errors_deg);
 
+// Which of the shape's evaluated voxels (its shell in order, `include` applied) are scored
+// without the sign, because both of their sides face the outside: the shape says so (plates),
+// the voxel has outside cells one step along +truth and −truth (a part one voxel thick), or it
+// is in the exact middle of its digitized wall along the truth (the line through its centre
+// leaves the solid at the same distance both ways).
+std::vector<bool> scored_without_sign(const TruthShape& shape, ShellPolicy shell = ShellPolicy::shell26);
 // Angular errors (degrees) of `options` on a shape's evaluated voxels; with `table`, of the
 // snapped direction. `oracle` measures the true normal itself (snapped: the table's floor).
 std::vector<double> shape_errors(const TruthShape& shape, const NormalOptions& options,

@@ -211,8 +211,42 @@ struct ShapeNormals {
   std::vector<bool> sign_agnostic;
 };
 
-// A voxel with outside cells one step along both +truth and −truth (a part one voxel thick) has
-// no single outward side: both are seen in game. Such voxels are scored without the sign.
+// Distance from p along the unit direction u to where the line leaves the inside cells (solid or
+// cavity; beyond the grid is outside), at most `limit`: an exact walk through the cells it crosses.
+double exit_distance(const Surface& surface, const Vec3& p, const Vec3& u, double limit) {
+  int cell[3];
+  double next[3], step_t[3];
+  int step[3];
+  for (int a = 0; a < 3; ++a) {
+    cell[a] = static_cast<int>(std::floor(p[a]));
+    if (u[a] > 1e-12) {
+      step[a] = 1, step_t[a] = 1 / u[a], next[a] = (cell[a] + 1 - p[a]) / u[a];
+    } else if (u[a] < -1e-12) {
+      step[a] = -1, step_t[a] = -1 / u[a], next[a] = (p[a] - cell[a]) / -u[a];
+    } else {
+      step[a] = 0, step_t[a] = 0, next[a] = 1e300;
+    }
+  }
+  auto inside = [&surface](const int* c) {
+    return c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[0] < surface.nx() && c[1] < surface.ny() && c[2] < surface.nz() &&
+           surface.inside(c[0], c[1], c[2]);
+  };
+  double t = 0;
+  while (t < limit) {
+    if (!inside(cell)) return t;
+    const int a = next[0] <= next[1] && next[0] <= next[2] ? 0 : next[1] <= next[2] ? 1 : 2;
+    t = next[a];
+    next[a] += step_t[a];
+    cell[a] += step[a];
+  }
+  return limit;
+}
+
+// A voxel with no single outward side is scored without the sign: both sides are seen in game.
+// That is a voxel with outside cells one step along both +truth and −truth (a part one voxel
+// thick), or one in the exact middle of its digitized wall along the truth: the line through its
+// centre leaves the solid at the same distance both ways, so the cells it has are symmetric about
+// it and which surface is nearer is below what the voxels record.
 bool open_both_ways(const Surface& surface, const std::array<int, 3>& v, const Vec3& n) {
   auto outside_at = [&](double sign) {
     const int x = static_cast<int>(std::floor(v[0] + 0.5 + sign * n[0]));
@@ -221,14 +255,24 @@ bool open_both_ways(const Surface& surface, const std::array<int, 3>& v, const V
     if (x < 0 || y < 0 || z < 0 || x >= surface.nx() || y >= surface.ny() || z >= surface.nz()) return true;
     return surface.outside_cell(x, y, z);
   };
-  return outside_at(1) && outside_at(-1);
+  if (outside_at(1) && outside_at(-1)) return true;
+  constexpr double limit = 8;
+  const Vec3 centre{v[0] + 0.5, v[1] + 0.5, v[2] + 0.5};
+  const double ahead = exit_distance(surface, centre, n, limit);
+  const double behind = exit_distance(surface, centre, {-n[0], -n[1], -n[2]}, limit);
+  return ahead < limit && std::abs(ahead - behind) < 1e-9;
+}
+
+std::vector<std::array<int, 3>> evaluated_voxels(const TruthShape& shape, const Surface& surface) {
+  std::vector<std::array<int, 3>> voxels;
+  for (const auto& p : surface.shell())
+    if (!shape.include || shape.include(p[0], p[1], p[2])) voxels.push_back(p);
+  return voxels;
 }
 
 ShapeNormals shape_normals(const TruthShape& shape, const NormalOptions& options, bool oracle) {
   const Surface surface(shape.grid, options.shell);
-  std::vector<std::array<int, 3>> voxels;
-  for (const auto& p : surface.shell())
-    if (!shape.include || shape.include(p[0], p[1], p[2])) voxels.push_back(p);
+  const std::vector<std::array<int, 3>> voxels = evaluated_voxels(shape, surface);
   ShapeNormals r;
   for (const auto& v : voxels) {
     r.truths.push_back(shape.truth({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5}));
@@ -251,6 +295,14 @@ std::vector<double> errors_of(const ShapeNormals& s, const NormalTable* table) {
 }
 
 }  // namespace
+
+std::vector<bool> scored_without_sign(const TruthShape& shape, ShellPolicy shell) {
+  const Surface surface(shape.grid, shell);
+  std::vector<bool> out;
+  for (const auto& v : evaluated_voxels(shape, surface))
+    out.push_back(shape.sign_agnostic || open_both_ways(surface, v, shape.truth({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5})));
+  return out;
+}
 
 std::vector<double> shape_errors(const TruthShape& shape, const NormalOptions& options, const NormalTable* table,
                                  bool oracle) {

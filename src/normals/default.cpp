@@ -1,5 +1,5 @@
-// `default`: the most accurate estimator voxnorm has. Two smoothly weighted moments of the solid
-// cells around the voxel:
+// `default`: the most accurate estimator voxnorm has. At each of three scales (σ = r/2, and 0.7
+// and 0.5 of it) two smoothly weighted moments of the solid cells around the voxel:
 //  * the first moment (minus the gradient of the smoothed occupancy) is the most accurate
 //    direction where the neighbourhood sees one side of the surface;
 //  * the covariance's smallest eigenvector, oriented toward the outside, still finds the plane
@@ -7,12 +7,14 @@
 //    shrinks toward zero and turns unreliable.
 // They are blended by how much of the first moment a flat one-sided surface would give
 // (ρ = |M1| / M1_flat): ρ ≥ 0.6 uses the first moment alone, ρ ≤ 0.2 the covariance alone.
+// The scale is chosen per voxel (MultiScaleEstimator, below): the largest one that agrees with
+// every finer one. estimate.cpp then smooths the result between neighbours (smoothing.cpp).
 //
-// The weight is separable, w(d) = b(dx)·b(dy)·b(dz), with b five box filters in a row (a
-// B-spline close to a Gaussian of σ = r/2). That makes the moments of the whole grid
-// computable with running sums in a time that does not depend on the radius (the "grid" path);
-// for few voxels or small radii the direct sum over the (2H+1)³ support is faster. Both give the
-// same numbers (tests check it to 1e-9).
+// The weight is separable, w(d) = b(dx)·b(dy)·b(dz). For σ ≥ 1.5, b is five box filters in a
+// row (a B-spline close to a Gaussian), which makes the moments of the whole grid computable
+// with running sums in a time that does not depend on the radius (the "grid" path); for few
+// voxels or small radii the direct sum over the (2H+1)³ support, or the rows path, is faster.
+// All give the same numbers (tests check it). Below σ = 1.5, b is a sampled Gaussian.
 #include <algorithm>
 #include <span>
 
@@ -74,6 +76,8 @@ void box_pass(double* line, int begin, int end, int h, std::vector<double>& scra
 }
 
 constexpr int box_count = 5;
+// Below this σ the weight is a sampled Gaussian rather than a cascade of boxes.
+constexpr double small_sigma = 1.5;
 // Measured on this machine (ta_omcv, one thread): the grid path costs about as much per grid cell
 // as the direct path does per 300 neighbourhood cells of a voxel.
 constexpr double grid_cost_per_cell = 300;
@@ -86,7 +90,8 @@ class LineSmoother {
   // `kernel` is b tabulated over [−reach, reach].
   LineSmoother(int length, int reach, const std::vector<int>& boxes, const std::vector<double>& kernel)
       : length_(length), reach_(reach), boxes_(boxes), kernel_(kernel),
-        by_boxes_(5.0 * (length + 2.0 * reach) * boxes.size() < double(length) * std::min(length, 2 * reach + 1)) {
+        by_boxes_(!boxes.empty() &&
+                  5.0 * (length + 2.0 * reach) * boxes.size() < double(length) * std::min(length, 2 * reach + 1)) {
     if (by_boxes_) {
       buffer_.resize(static_cast<std::size_t>(length + 2 * reach));
       prefix_.resize(buffer_.size() + 1);
@@ -141,20 +146,33 @@ class LineSmoother {
   std::vector<double> buffer_, prefix_;
 };
 
-class DefaultEstimator : public Estimator {
+// The moments of one scale: the weight w(d) = b(dx)·b(dy)·b(dz) of standard deviation σ, summed
+// directly, by rows or over the whole grid (whichever the cost model finds cheapest).
+class MomentScale {
  public:
-  DefaultEstimator(const Surface& surface, double radius, Summation summation, std::span<const std::array<int, 3>> voxels,
-                   unsigned threads)
-      : surface_(surface), boxes_(box_half_widths(radius / 2.0, box_count)) {
-    for (int h : boxes_) reach_ += h;
-    // b = box ∗ box ∗ box, tabulated over [−reach, reach].
-    weights_.assign(static_cast<std::size_t>(2 * reach_ + 1), 0.0);
-    weights_[static_cast<std::size_t>(reach_)] = 1;
-    std::vector<double> scratch;
-    int begin = reach_, end = reach_ + 1;
-    for (int h : boxes_) {
-      box_pass(weights_.data(), begin, end, h, scratch);
-      begin -= h, end += h;
+  // `orientation_radius`: the ball in which orient_to_outside looks for outside cells.
+  MomentScale(const Surface& surface, double sigma, double orientation_radius, Summation summation,
+              std::span<const std::array<int, 3>> voxels, unsigned threads)
+      : surface_(surface) {
+    if (sigma < small_sigma) {
+      // Few boxes of half-width 0 or 1 are a poor bell at this size: a sampled Gaussian over
+      // ±2.5σ (at most 9 cells a side), summed directly or by rows (not over the whole grid,
+      // whose running sums need boxes).
+      reach_ = static_cast<int>(std::ceil(2.5 * sigma));
+      weights_.assign(static_cast<std::size_t>(2 * reach_ + 1), 0.0);
+      for (int k = -reach_; k <= reach_; ++k) weights_[static_cast<std::size_t>(k + reach_)] = std::exp(-k * k / (2 * sigma * sigma));
+    } else {
+      boxes_ = box_half_widths(sigma, box_count);
+      for (int h : boxes_) reach_ += h;
+      // b = box ∗ box ∗ box, tabulated over [−reach, reach].
+      weights_.assign(static_cast<std::size_t>(2 * reach_ + 1), 0.0);
+      weights_[static_cast<std::size_t>(reach_)] = 1;
+      std::vector<double> scratch;
+      int begin = reach_, end = reach_ + 1;
+      for (int h : boxes_) {
+        box_pass(weights_.data(), begin, end, h, scratch);
+        begin -= h, end += h;
+      }
     }
     double total = 0, half = 0;
     for (int k = -reach_; k <= reach_; ++k) {
@@ -162,7 +180,7 @@ class DefaultEstimator : public Estimator {
       if (k < 0) half += -k * weight(k);
     }
     flat_moment_ = half * total * total;
-    orientation_ball_ = ball_offsets(std::min(radius, 4.0));
+    orientation_ball_ = ball_offsets(std::min(orientation_radius, 4.0));
 
     // Cost of each way of summing, in units of one neighbourhood cell visited by the direct sum
     // (constants measured on this machine, ta_omcv, one thread).
@@ -173,7 +191,7 @@ class DefaultEstimator : public Estimator {
     const double direct_cost = targets * side * side * std::min(side, double(surface.nx()));
     const double rows_cost = cells * 20 + targets * rows_y * rows_z * 4;
     const double grid_cost = cells * grid_cost_per_cell;
-    const bool grid_fits = cells * 7 * sizeof(double) < 4e9;  // peak: about 7 doubles per cell
+    const bool grid_fits = !boxes_.empty() && cells * 7 * sizeof(double) < 4e9;  // peak: about 7 doubles per cell
     strategy_ = summation;
     if (summation == Summation::automatic) {
       strategy_ = Summation::rows;
@@ -184,12 +202,6 @@ class DefaultEstimator : public Estimator {
     if (strategy_ == Summation::rows) build_rows(threads);
   }
 
-  Vec3 normal_at(int x, int y, int z, Scratch&) const override {
-    const LocalMoments m = strategy_ == Summation::grid ? from_fields(x, y, z)
-                           : strategy_ == Summation::rows ? from_rows(x, y, z)
-                                                          : direct(x, y, z);
-    return normal_from(m, x, y, z);
-  }
 
   LocalMoments direct(int x, int y, int z) const {
     // Separable weight: along each row (fixed dy, dz) sum b(dx)·(1, dx, dx²) over the solid
@@ -234,7 +246,8 @@ class DefaultEstimator : public Estimator {
   void build_rows(unsigned threads) {
     const int nx = surface_.nx(), ny = surface_.ny(), nz = surface_.nz();
     const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz;
-    rows_.assign(3 * cells, 0.0f);
+    // Not zeroed up front: every row is written below (empty rows with zeros), on the threads.
+    rows_ = std::make_unique_for_overwrite<float[]>(3 * cells);
     parallel_for(static_cast<std::size_t>(ny) * nz, threads, 64, [&](std::size_t begin, std::size_t end) {
       LineSmoother smoother(nx, reach_, boxes_, weights_);
       std::vector<double> line(static_cast<std::size_t>(nx)), out[3];
@@ -243,12 +256,15 @@ class DefaultEstimator : public Estimator {
         const int y = static_cast<int>(r % ny), z = static_cast<int>(r / ny);
         bool any = false;
         for (int x = 0; x < nx; ++x) any |= (line[x] = surface_.inside(x, y, z) ? 1.0 : 0.0) != 0;
-        if (!any) continue;
+        float* row = rows_.get() + 3 * index(0, y, z);
+        if (!any) {
+          std::fill(row, row + 3 * nx, 0.0f);
+          continue;
+        }
         for (int k = 0; k < 3; ++k) {
           std::fill(out[k].begin(), out[k].end(), 0.0);
           smoother.smooth(line.data(), 1, k, out[k].data(), 1);
         }
-        float* row = rows_.data() + 3 * index(0, y, z);
         for (int x = 0; x < nx; ++x) {  // absolute powers of p → powers of d = p − x
           row[3 * x + 0] = static_cast<float>(out[0][x]);
           row[3 * x + 1] = static_cast<float>(out[1][x] - x * out[0][x]);
@@ -262,7 +278,7 @@ class DefaultEstimator : public Estimator {
     LocalMoments m;
     for (int dz = std::max(-reach_, -z); dz <= std::min(reach_, surface_.nz() - 1 - z); ++dz) {
       for (int dy = std::max(-reach_, -y); dy <= std::min(reach_, surface_.ny() - 1 - y); ++dy) {
-        const float* cell = rows_.data() + 3 * index(x, y + dy, z + dz);
+        const float* cell = rows_.get() + 3 * index(x, y + dy, z + dz);
         const double s0 = cell[0], s1 = cell[1], s2 = cell[2];
         if (s0 == 0) continue;
         m.add_row(weight(dy) * weight(dz), dy, dz, s0, s1, s2);
@@ -271,8 +287,11 @@ class DefaultEstimator : public Estimator {
     return m;
   }
 
- private:
   double weight(int k) const { return weights_[static_cast<std::size_t>(k + reach_)]; }
+  int reach() const { return reach_; }
+  Summation strategy() const { return strategy_; }
+
+ private:
   std::size_t index(int x, int y, int z) const {
     return static_cast<std::size_t>(x) + static_cast<std::size_t>(surface_.nx()) * (y + static_cast<std::size_t>(surface_.ny()) * z);
   }
@@ -328,7 +347,11 @@ class DefaultEstimator : public Estimator {
     });
   }
 
-  Vec3 normal_from(const LocalMoments& m, int x, int y, int z) const {
+ public:
+  // The scale's normal from its moments at (x, y, z).
+  // `outside`: the gathered outside cells of the orientation ball (gathered here when empty and
+  // `gathered` is false; shared by the scales of one voxel).
+  Vec3 normal_from(const LocalMoments& m, int x, int y, int z, std::vector<Vec3>& outside, bool& gathered) const {
     const Vec3 moment{-m.first[0], -m.first[1], -m.first[2]};
     const double reliability = std::sqrt(dot(moment, moment)) / flat_moment_;
     const double blend = std::clamp((reliability - 0.2) / 0.4, 0.0, 1.0);
@@ -343,7 +366,9 @@ class DefaultEstimator : public Estimator {
     }
     // The sign comes from the outside cells around the voxel, never from the mass moment: on a
     // thin curved shell the moment leans toward the convex side whichever side the voxel is on.
-    const Vec3 plane_normal = orient_to_outside(surface_, orientation_ball_, x, y, z, smallest_eigenvector(covariance));
+    if (!gathered) gather_outside(surface_, orientation_ball_, x, y, z, outside);
+    gathered = true;
+    const Vec3 plane_normal = orient_by_outside(outside, smallest_eigenvector(covariance));
     if (dot(plane_normal, mass_normal) <= 0) return plane_normal;
     const Vec3 mixed{blend * mass_normal[0] + (1 - blend) * plane_normal[0],
                      blend * mass_normal[1] + (1 - blend) * plane_normal[1],
@@ -351,6 +376,12 @@ class DefaultEstimator : public Estimator {
     const Vec3 n = normalized_or_zero(mixed);
     return n == Vec3{0, 0, 0} ? local_mass_fallback(surface_, x, y, z) : n;
   }
+
+  LocalMoments moments(int x, int y, int z) const {
+    return strategy_ == Summation::grid ? from_fields(x, y, z) : strategy_ == Summation::rows ? from_rows(x, y, z) : direct(x, y, z);
+  }
+
+ private:
 
   const Surface& surface_;
   std::vector<int> boxes_;
@@ -361,14 +392,121 @@ class DefaultEstimator : public Estimator {
   Summation strategy_ = Summation::direct;
   std::vector<int> slot_;  // per cell: its index among the targets, or −1
   std::vector<std::array<double, 10>> target_fields_;
-  std::vector<float> rows_;
+  std::unique_ptr<float[]> rows_;  // 3 per cell (rows summation)
 };
 
 }  // namespace
 
+// `default`: the moments at three scales, σ = r/2 and 0.7 and 0.5 of it, and the largest scale
+// whose normal agrees with every finer one (the intersection-of-confidence-intervals rule): on a
+// smooth surface the largest scale averages out the voxel noise; near an edge, a corner or a
+// part thinner than its ball it leans, disagrees with the finer scales, and a finer scale that
+// still sees one side is used. Two normals agree when their angle is within κ·(e_i + e_j),
+// where e(σ) = 4.5°/σ² is about the third quartile of a scale's own error on digitized spheres
+// (its voxel noise) and κ = 1.25.
+class MultiScaleEstimator : public Estimator {
+ public:
+  MultiScaleEstimator(const Surface& surface, double radius, Summation summation,
+                      std::span<const std::array<int, 3>> voxels, unsigned threads)
+      : surface_(surface) {
+    const double largest = radius / 2;
+    for (double ratio : {0.5, 0.7, 1.0}) {  // finest first
+      const double sigma = largest * ratio;
+      scales_.push_back(std::make_unique<MomentScale>(surface, sigma, radius, summation, voxels, threads));
+      noise_deg_.push_back(noise_at_sigma / (sigma * sigma));
+    }
+    for (std::size_t i = 0; i < scales_.size(); ++i)
+      for (std::size_t j = 0; j < scales_.size(); ++j)
+        agreement_[i][j] = std::cos(std::min(90.0, kappa * (noise_deg_[i] + noise_deg_[j])) * M_PI / 180);
+  }
+
+  Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
+    double unused;
+    return normal_and_disagreement(x, y, z, scratch, &unused);
+  }
+
+  Vec3 normal_and_disagreement(int x, int y, int z, Scratch& scratch, double* disagreement) const override {
+    std::array<LocalMoments, 3> m;
+    for (std::size_t k = 0; k < scales_.size(); ++k)
+      if (scales_[k]->strategy() != Summation::direct) m[k] = scales_[k]->moments(x, y, z);
+    direct_moments(x, y, z, m);
+    std::array<Vec3, 3> n;
+    std::size_t chosen = 0;
+    bool gathered = false;
+    n[0] = scales_[0]->normal_from(m[0], x, y, z, scratch.outside, gathered);
+    for (std::size_t k = 1; k < scales_.size(); ++k) {
+      n[k] = scales_[k]->normal_from(m[k], x, y, z, scratch.outside, gathered);
+      bool agrees = true;
+      for (std::size_t j = 0; j < k && agrees; ++j) agrees = dot(n[k], n[j]) >= agreement_[k][j];
+      if (!agrees) break;
+      chosen = k;
+    }
+    *disagreement = 1 - dot(n[chosen], n[0]);
+    return n[chosen];
+  }
+
+ private:
+  // The moments of every directly summed scale in one walk over the largest one's
+  // neighbourhood: the same sums, in the same order, as MomentScale::direct.
+  void direct_moments(int x, int y, int z, std::array<LocalMoments, 3>& m) const {
+    int reach = -1;
+    for (const auto& s : scales_)
+      if (s->strategy() == Summation::direct) reach = std::max(reach, s->reach());
+    if (reach < 0) return;
+    const int x0 = std::max(-reach, -x), x1 = std::min(reach, surface_.nx() - 1 - x);
+    bool inside[2 * max_direct_reach + 1];
+    if (reach > max_direct_reach) {
+      for (std::size_t k = 0; k < scales_.size(); ++k)
+        if (scales_[k]->strategy() == Summation::direct) m[k] = scales_[k]->moments(x, y, z);
+      return;
+    }
+    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
+      for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface_.ny() - 1 - y); ++dy) {
+        bool any = false;
+        for (int dx = x0; dx <= x1; ++dx) any |= inside[dx + reach] = surface_.inside(x + dx, y + dy, z + dz);
+        if (!any) continue;
+        for (std::size_t k = 0; k < scales_.size(); ++k) {
+          const MomentScale& s = *scales_[k];
+          const int r = s.reach();
+          if (s.strategy() != Summation::direct || std::abs(dy) > r || std::abs(dz) > r) continue;
+          double s0 = 0, s1 = 0, s2 = 0;
+          for (int dx = std::max(x0, -r); dx <= std::min(x1, r); ++dx) {
+            if (!inside[dx + reach]) continue;
+            const double w = s.weight(dx);
+            s0 += w, s1 += w * dx, s2 += w * dx * dx;
+          }
+          if (s0 == 0) continue;
+          m[k].add_row(s.weight(dy) * s.weight(dz), dy, dz, s0, s1, s2);
+        }
+      }
+    }
+  }
+
+  static constexpr int max_direct_reach = 32;
+  static constexpr double noise_at_sigma = 4.5;  // degrees at σ = 1
+  static constexpr double kappa = 1.25;
+  const Surface& surface_;
+  std::vector<std::unique_ptr<MomentScale>> scales_;
+  std::vector<double> noise_deg_;
+  std::array<std::array<double, 3>, 3> agreement_{};
+};
+
+std::vector<std::array<double, 10>> default_scale_moments(const Surface& surface, std::span<const std::array<int, 3>> voxels,
+                                                          double sigma, Summation summation, unsigned threads) {
+  const MomentScale scale(surface, sigma, 2 * sigma, summation, voxels, threads);
+  std::vector<std::array<double, 10>> out;
+  out.reserve(voxels.size());
+  for (const auto& p : voxels) {
+    const LocalMoments m = scale.moments(p[0], p[1], p[2]);
+    out.push_back({m.mass, m.first[0], m.first[1], m.first[2], m.second[0], m.second[1], m.second[2], m.second[3],
+                   m.second[4], m.second[5]});
+  }
+  return out;
+}
+
 std::unique_ptr<Estimator> make_default(const Surface& surface, double radius, Summation summation,
                                         std::span<const std::array<int, 3>> voxels, unsigned threads) {
-  return std::make_unique<DefaultEstimator>(surface, radius, summation, voxels, threads);
+  return std::make_unique<MultiScaleEstimator>(surface, radius, summation, voxels, threads);
 }
 
 }  // namespace voxnorm::detail

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "estimators.hpp"
+#include "smoothing.hpp"
 
 namespace voxnorm {
 namespace {
@@ -95,20 +96,35 @@ Vec3 prefer_sky(Vec3 n) {
   return n;
 }
 
-Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n) {
-  // Outside cells (the flood fill's, plus everything beyond the grid) on each side of the plane,
-  // the nearest weighing most (1/|d|³ per unit of distance from the plane), so that on a thin
-  // shell the air the voxel touches outweighs the larger but farther air on the other side.
-  double front = 0, back = 0;
+void gather_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,
+                    std::vector<Vec3>& weighted) {
+  weighted.clear();
   for (const BallOffset& o : ball) {
     const int px = x + o.dx, py = y + o.dy, pz = z + o.dz;
     if (in_grid(surface, px, py, pz) && !surface.outside_cell(px, py, pz)) continue;
-    const double side = (n[0] * o.dx + n[1] * o.dy + n[2] * o.dz) / (o.length * o.length * o.length * o.length);
+    const double w = 1 / (o.length * o.length * o.length * o.length);
+    weighted.push_back({o.dx * w, o.dy * w, o.dz * w});
+  }
+}
+
+Vec3 orient_by_outside(const std::vector<Vec3>& weighted, Vec3 n) {
+  // Outside cells on each side of the plane, the nearest weighing most (1/|d|³ per unit of
+  // distance from the plane), so that on a thin shell the air the voxel touches outweighs the
+  // larger but farther air on the other side.
+  double front = 0, back = 0;
+  for (const Vec3& w : weighted) {
+    const double side = n[0] * w[0] + n[1] * w[1] + n[2] * w[2];
     (side > 0 ? front : back) += std::abs(side);
   }
   const double scale = std::max(front, back);
   if (scale == 0 || std::abs(front - back) <= 1e-9 * scale) return prefer_sky(n);
   return front >= back ? n : Vec3{-n[0], -n[1], -n[2]};
+}
+
+Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n) {
+  std::vector<Vec3> weighted;
+  gather_outside(surface, ball, x, y, z, weighted);
+  return orient_by_outside(weighted, n);
 }
 
 Vec3 smallest_eigenvector(const std::array<double, 9>& m, double* smallest, double* middle) {
@@ -174,17 +190,64 @@ Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n) {
 
 }  // namespace detail
 
-std::vector<Vec3> estimate_normals(const Surface& surface, std::span<const std::array<int, 3>> voxels,
-                                   const NormalOptions& options) {
+namespace {
+
+std::vector<Vec3> estimate_each(const Surface& surface, std::span<const std::array<int, 3>> voxels,
+                                const NormalOptions& options, std::vector<double>* disagreements = nullptr) {
   std::vector<Vec3> normals(voxels.size());
+  if (disagreements) disagreements->assign(voxels.size(), 0.0);
   const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(surface, options, voxels);
   detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::Scratch scratch;  // one per thread: no allocation per voxel
     for (std::size_t i = begin; i < end; ++i) {
-      normals[i] = estimator->normal_at(voxels[i][0], voxels[i][1], voxels[i][2], scratch);
+      if (disagreements) {
+        normals[i] = estimator->normal_and_disagreement(voxels[i][0], voxels[i][1], voxels[i][2], scratch,
+                                                        &(*disagreements)[i]);
+      } else {
+        normals[i] = estimator->normal_at(voxels[i][0], voxels[i][1], voxels[i][2], scratch);
+      }
     }
   });
   return normals;
+}
+
+// `default`: its moment estimates at every shell voxel (and at the requested voxels off the
+// shell), then the feature-preserving smoothing among shell voxels (smoothing.cpp).
+std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::array<int, 3>> voxels,
+                                   const NormalOptions& options) {
+  const detail::ShellRows rows(surface);
+  const auto& shell = surface.shell();
+  std::vector<std::ptrdiff_t> where(voxels.size());
+  std::vector<std::array<int, 3>> all(shell.begin(), shell.end());
+  for (std::size_t i = 0; i < voxels.size(); ++i) {
+    where[i] = rows.find(voxels[i][0], voxels[i][1], voxels[i][2]);
+    if (where[i] < 0) {
+      where[i] = static_cast<std::ptrdiff_t>(all.size());
+      all.push_back(voxels[i]);
+    }
+  }
+  std::vector<double> disagreement;
+  const std::vector<Vec3> first = estimate_each(surface, all, options, &disagreement);
+  // The smoothing ball stays small whatever the radius: the largest scale already averages over r,
+  // and the smoothing only has to even out the voxel noise between neighbours.
+  const detail::FeatureSmoothing smoothing(std::min(options.radius, detail::smoothing_radius), detail::feature_angle_deg);
+  std::vector<Vec3> normals(voxels.size());
+  detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
+    detail::FeatureSmoothing::Cursor cursor;
+    for (std::size_t i = begin; i < end; ++i) {
+      const auto k = static_cast<std::size_t>(where[i]);
+      normals[i] = k < shell.size() ? smoothing.smooth(rows, first, k, disagreement[k], cursor) : first[k];
+    }
+  });
+  return normals;
+}
+
+}  // namespace
+
+std::vector<Vec3> estimate_normals(const Surface& surface, std::span<const std::array<int, 3>> voxels,
+                                   const NormalOptions& options) {
+  if (options.method == NormalMethod::best) return estimate_default(surface, voxels, options);
+  return estimate_each(surface, voxels, options);
 }
 
 SectionNormalStats recompute_section_normals(Section& section, const NormalTable& table,

@@ -17,6 +17,7 @@ namespace voxnorm::detail {
 // Per-thread working memory, so that no estimator allocates per voxel.
 struct Scratch {
   std::vector<int> indices;
+  std::vector<Vec3> outside;  // see gather_outside
 };
 
 class Estimator {
@@ -24,6 +25,12 @@ class Estimator {
   virtual ~Estimator() = default;
   // A unit outward normal for the solid voxel (x, y, z) of the surface's section.
   virtual Vec3 normal_at(int x, int y, int z, Scratch& scratch) const = 0;
+  // The normal and how far (1 − cos) it is from the estimate at a finer scale, for estimators
+  // that have one (0 when they do not).
+  virtual Vec3 normal_and_disagreement(int x, int y, int z, Scratch& scratch, double* disagreement) const {
+    *disagreement = 0;
+    return normal_at(x, y, z, scratch);
+  }
 };
 
 // `voxels`: the voxels that will be asked for (lets an estimator choose how to sum, and prepare).
@@ -80,6 +87,19 @@ Vec3 prefer_sky(Vec3 n);
 // plane through the voxel that holds more outside cells of the ball wins (a thin wall, open on
 // both sides, falls back to prefer_sky).
 Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n);
+
+// The outside cells of `ball` around (x, y, z) (the flood fill's, plus everything beyond the
+// grid), each as its offset d weighted by 1/|d|⁴: what orient_to_outside weighs, gathered once
+// so that several directions can be oriented against them.
+void gather_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,
+                    std::vector<Vec3>& weighted);
+// orient_to_outside from gathered cells.
+Vec3 orient_by_outside(const std::vector<Vec3>& weighted, Vec3 n);
+
+// For tests: the moments of one `default` scale of standard deviation σ at the voxels (mass,
+// first moment, second moments xx yy zz xy xz yz), summed the given way.
+std::vector<std::array<double, 10>> default_scale_moments(const Surface& surface, std::span<const std::array<int, 3>> voxels,
+                                                          double sigma, Summation summation, unsigned threads);
 
 // Mass, first and second moments of a set of offsets, and their covariance.
 struct OffsetMoments {

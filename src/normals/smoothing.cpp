@@ -1,0 +1,98 @@
+// Feature-preserving smoothing of the `default` normals: each shell voxel's normal becomes the
+// weighted mean of the normals of the shell voxels around it, where the weight falls with the
+// distance (a Gaussian of σ = ρ/2 inside a ball of radius ρ = min(r, 4)) and with the angle
+// between the two normals (a Gaussian of that angle, σ = 20°). On a smooth surface the
+// neighbours agree and the mean averages out the voxel noise; across a sharp edge or between the
+// two sides of a thin part they disagree and do not mix, so edges stay sharp and thin parts keep
+// their sides.
+#include "smoothing.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/parallel.hpp"
+
+namespace voxnorm::detail {
+
+ShellRows::ShellRows(const Surface& surface) : surface_(surface), shell_(surface.shell()) {
+  // The shell is ordered x fastest, then y, then z: each grid row is one contiguous run.
+  const std::size_t rows = static_cast<std::size_t>(surface.ny()) * static_cast<std::size_t>(surface.nz());
+  begin_.assign(rows + 1, 0);
+  for (const auto& p : shell_) ++begin_[row(p[1], p[2]) + 1];
+  for (std::size_t r = 0; r < rows; ++r) begin_[r + 1] += begin_[r];
+}
+
+std::ptrdiff_t ShellRows::find(int x, int y, int z) const {
+  if (y < 0 || z < 0 || y >= surface_.ny() || z >= surface_.nz()) return -1;
+  const std::size_t r = row(y, z);
+  const auto first = shell_.begin() + static_cast<std::ptrdiff_t>(begin_[r]);
+  const auto last = shell_.begin() + static_cast<std::ptrdiff_t>(begin_[r + 1]);
+  const auto it = std::lower_bound(first, last, x, [](const std::array<int, 3>& p, int v) { return p[0] < v; });
+  return it != last && (*it)[0] == x ? it - shell_.begin() : -1;
+}
+
+FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg) : radius_(radius) {
+  const double sigma = radius / 2;
+  spatial_inverse_ = 1 / (2 * sigma * sigma);
+  const double angle = angle_sigma_deg * M_PI / 180;
+  // 1 − cos θ ≈ θ²/2, so exp(−(1 − cos θ)/(1 − cos σ)) ≈ exp(−θ²/(2σ²)) for small angles.
+  angular_inverse_ = 1 / (1 - std::cos(angle));
+  full_share_disagreement_ = 1 - std::cos(M_PI / 180);
+  const int reach = static_cast<int>(std::floor(radius));
+  for (int d2 = 0; d2 <= 3 * reach * reach; ++d2) spatial_.push_back(std::exp(-d2 * spatial_inverse_));
+  for (int k = 0; k <= angular_steps * angular_range + 1; ++k) angular_table_.push_back(std::exp(-double(k) / angular_steps));
+}
+
+double FeatureSmoothing::angular(double one_minus_cos) const {
+  // exp(−t) for t = (1 − cos θ)/(1 − cos σ), from a table with linear interpolation (relative
+  // error below 1e−5); beyond t = 20 the weight is below 2e−9 and taken as 0.
+  const double t = std::max(0.0, one_minus_cos * angular_inverse_) * angular_steps;
+  if (t >= angular_steps * angular_range) return 0;
+  const auto k = static_cast<std::size_t>(t);
+  const double f = t - double(k);
+  return angular_table_[k] + f * (angular_table_[k + 1] - angular_table_[k]);
+}
+
+Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double disagreement,
+                              Cursor& cursor) const {
+  // Where every scale gave the same normal (a flat face, away from its edges) there is nothing
+  // to average out and the neighbours get no say; their share grows with the disagreement
+  // between the chosen scale and the finest one, in full from 1°.
+  const double share = std::min(1.0, disagreement / full_share_disagreement_);
+  const auto& p = rows.shell()[i];
+  const Vec3& own = normals[i];
+  if (share == 0) return own;
+  const int reach = static_cast<int>(std::floor(radius_));
+  const int side = 2 * reach + 1;
+  const double limit = radius_ * radius_;
+  const auto& shell = rows.shell();
+  // Per neighbouring row, the first shell voxel with x ≥ p.x − reach. Voxels come in shell order,
+  // so along a row these only move forward.
+  const bool same_row = cursor.y == p[1] && cursor.z == p[2] && cursor.x <= p[0];
+  if (!same_row) cursor.first.assign(static_cast<std::size_t>(side * side), 0);
+  cursor.x = p[0], cursor.y = p[1], cursor.z = p[2];
+  Vec3 sum{0, 0, 0};
+  for (int dz = -reach; dz <= reach; ++dz)
+    for (int dy = -reach; dy <= reach; ++dy) {
+      const int y = p[1] + dy, z = p[2] + dz;
+      const int across = dy * dy + dz * dz;
+      if (across > limit || y < 0 || z < 0 || y >= rows.ny() || z >= rows.nz()) continue;
+      const int half = static_cast<int>(std::floor(std::sqrt(limit - across)));  // |dx| inside the ball
+      const auto [first, last] = rows.row_range(y, z);
+      std::size_t& k = cursor.first[static_cast<std::size_t>((dz + reach) * side + dy + reach)];
+      if (!same_row) k = first;
+      while (k < last && shell[k][0] < p[0] - half) ++k;
+      for (std::size_t j = k; j < last && shell[j][0] <= p[0] + half; ++j) {
+        const int dx = shell[j][0] - p[0];
+        const int d2 = dx * dx + across;
+        const Vec3& other = normals[j];
+        const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
+        const double w = (d2 == 0 ? 1 : share) * spatial_[static_cast<std::size_t>(d2)] * angular(1 - agreement);
+        sum[0] += w * other[0], sum[1] += w * other[1], sum[2] += w * other[2];
+      }
+    }
+  const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+  return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;
+}
+
+}  // namespace voxnorm::detail

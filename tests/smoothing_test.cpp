@@ -1,0 +1,116 @@
+// The shell-row lookups and the feature-preserving smoothing that `default` applies last.
+#include <cmath>
+#include <random>
+
+#include "normals/smoothing.hpp"
+#include "test_support.hpp"
+#include "voxnorm/evaluation.hpp"
+#include "voxnorm/shapes.hpp"
+
+namespace voxnorm {
+namespace {
+
+VoxelGrid box(int n, int lo, int hi) {
+  VoxelGrid g(n, n, n);
+  for (int z = lo; z < hi; ++z)
+    for (int y = lo; y < hi; ++y)
+      for (int x = lo; x < hi; ++x) g.set(x, y, z, {1, 0});
+  return g;
+}
+
+TEST(ShellRows, FindsEveryShellVoxelAndNothingElse) {
+  const VoxelGrid sphere = digitize([](const Vec3& p) { return std::hypot(p[0] - 9.2, p[1] - 8.7, p[2] - 9.4) - 7; },
+                                    19, 18, 20, [](int, int, int) { return std::uint8_t{1}; });
+  const Surface surface(sphere, ShellPolicy::shell26);
+  const detail::ShellRows rows(surface);
+  for (std::size_t i = 0; i < surface.shell().size(); ++i) {
+    const auto& p = surface.shell()[i];
+    EXPECT_EQ(rows.find(p[0], p[1], p[2]), static_cast<std::ptrdiff_t>(i));
+  }
+  std::size_t found = 0;
+  for (int z = -1; z <= surface.nz(); ++z)
+    for (int y = -1; y <= surface.ny(); ++y)
+      for (int x = -1; x <= surface.nx(); ++x) {
+        const std::ptrdiff_t k = rows.find(x, y, z);
+        if (k < 0) continue;
+        ++found;
+        EXPECT_TRUE(surface.in_shell(x, y, z));
+      }
+  EXPECT_EQ(found, surface.shell().size());
+}
+
+// Normals of a cube's shell: each face's own normal, and noise of a few degrees on top.
+std::vector<Vec3> noisy_face_normals(const Surface& surface, int lo, int hi, double noise_deg, std::mt19937& rng) {
+  std::normal_distribution<double> g(0, noise_deg * M_PI / 180);
+  std::vector<Vec3> normals;
+  for (const auto& p : surface.shell()) {
+    Vec3 n{0, 0, 0};
+    for (int a = 0; a < 3; ++a) n[a] = p[a] == lo ? -1 : p[a] == hi - 1 ? 1 : 0;
+    const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    for (int a = 0; a < 3; ++a) n[a] = n[a] / len + g(rng);
+    const double l2 = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    normals.push_back({n[0] / l2, n[1] / l2, n[2] / l2});
+  }
+  return normals;
+}
+
+TEST(FeatureSmoothing, AveragesNoiseOnAFaceButDoesNotMixFacesAcrossAnEdge) {
+  constexpr int lo = 4, hi = 20;
+  const Surface surface(box(24, lo, hi), ShellPolicy::shell26);
+  const detail::ShellRows rows(surface);
+  std::mt19937 rng(7);
+  const std::vector<Vec3> normals = noisy_face_normals(surface, lo, hi, 4.0, rng);
+  const detail::FeatureSmoothing smoothing(3.54, detail::feature_angle_deg);
+  detail::FeatureSmoothing::Cursor cursor;
+  double before = 0, after = 0;
+  std::size_t face = 0;
+  for (std::size_t i = 0; i < surface.shell().size(); ++i) {
+    const auto& p = surface.shell()[i];
+    if (p[2] != hi - 1 || p[0] == lo || p[0] == hi - 1 || p[1] == lo || p[1] == hi - 1) continue;
+    const Vec3 s = smoothing.smooth(rows, normals, i, 1.0, cursor);
+    // Next to the edge the other face (90° away) must not pull: well under the 4° noise.
+    if (p[1] == hi - 2) {
+      EXPECT_LE(angle_degrees(s, {0, 0, 1}), 4.0);
+    }
+    before += angle_degrees(normals[i], {0, 0, 1});
+    after += angle_degrees(s, {0, 0, 1});
+    ++face;
+  }
+  ASSERT_GT(face, 100u);
+  EXPECT_LT(after / face, 0.5 * before / face);  // noise averaged out over the neighbours
+}
+
+TEST(FeatureSmoothing, LeavesAVoxelAloneWhenItsScalesAgreed) {
+  const Surface surface(box(12, 2, 10), ShellPolicy::shell26);
+  const detail::ShellRows rows(surface);
+  std::mt19937 rng(3);
+  const std::vector<Vec3> normals = noisy_face_normals(surface, 2, 10, 5.0, rng);
+  const detail::FeatureSmoothing smoothing(3.54, detail::feature_angle_deg);
+  detail::FeatureSmoothing::Cursor cursor;
+  for (std::size_t i = 0; i < normals.size(); ++i) EXPECT_EQ(smoothing.smooth(rows, normals, i, 0.0, cursor), normals[i]);
+}
+
+// A 3-voxel wall seen along its normal: the middle layer is symmetric about itself, so the
+// evaluation scores it without the sign; the outer layers keep their sign.
+TEST(Evaluation, VoxelsInTheMiddleOfAWallAreScoredWithoutSign) {
+  TruthShape wall;
+  wall.family = wall.name = "wall";
+  wall.grid = VoxelGrid(12, 12, 7);
+  for (int z = 2; z < 5; ++z)
+    for (int y = 1; y < 11; ++y)
+      for (int x = 1; x < 11; ++x) wall.grid.set(x, y, z, {1, 0});
+  wall.truth = [](const Vec3& p) { return Vec3{0, 0, p[2] < 3.5 ? -1.0 : 1.0}; };
+  const Surface surface(wall.grid, ShellPolicy::shell26);
+  const std::vector<bool> unsigned_voxels = scored_without_sign(wall);
+  ASSERT_EQ(unsigned_voxels.size(), surface.shell().size());
+  std::size_t middle = 0;
+  for (std::size_t i = 0; i < unsigned_voxels.size(); ++i) {
+    const int z = surface.shell()[i][2];
+    EXPECT_EQ(unsigned_voxels[i], z == 3) << "z " << z;
+    middle += z == 3;
+  }
+  EXPECT_GT(middle, 0u);  // the rim of the middle layer is in the 26-shell
+}
+
+}  // namespace
+}  // namespace voxnorm

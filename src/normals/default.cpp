@@ -427,15 +427,18 @@ class MultiScaleEstimator : public Estimator {
 
   Vec3 normal_and_disagreement(int x, int y, int z, Scratch& scratch, double* disagreement) const override {
     std::array<LocalMoments, 3> m;
-    for (std::size_t k = 0; k < scales_.size(); ++k)
-      if (scales_[k]->strategy() != Summation::direct) m[k] = scales_[k]->moments(x, y, z);
-    direct_moments(x, y, z, m);
+    direct_moments(x, y, z, m);  // the directly summed scales, in one walk (the others on demand)
+    auto normal_of = [&](std::size_t k, bool& gathered) {
+      const MomentScale& s = *scales_[k];
+      if (s.strategy() != Summation::direct) m[k] = s.moments(x, y, z);
+      return s.normal_from(m[k], x, y, z, scratch.outside, gathered);
+    };
     std::array<Vec3, 3> n;
     std::size_t chosen = 0;
     bool gathered = false;
-    n[0] = scales_[0]->normal_from(m[0], x, y, z, scratch.outside, gathered);
+    n[0] = normal_of(0, gathered);
     for (std::size_t k = 1; k < scales_.size(); ++k) {
-      n[k] = scales_[k]->normal_from(m[k], x, y, z, scratch.outside, gathered);
+      n[k] = normal_of(k, gathered);
       bool agrees = true;
       for (std::size_t j = 0; j < k && agrees; ++j) agrees = dot(n[k], n[j]) >= agreement_[k][j];
       if (!agrees) break;

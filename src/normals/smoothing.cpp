@@ -40,6 +40,12 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg) : radi
   full_share_disagreement_ = 1 - std::cos(M_PI / 180);
   const int reach = static_cast<int>(std::floor(radius));
   for (int d2 = 0; d2 <= 3 * reach * reach; ++d2) spatial_.push_back(std::exp(-d2 * spatial_inverse_));
+  // Per row offset (dy, dz): the largest |dx| inside the ball, or −1 when the row misses it.
+  for (int dz = -reach; dz <= reach; ++dz)
+    for (int dy = -reach; dy <= reach; ++dy) {
+      const double rest = radius * radius - dy * dy - dz * dz;
+      half_width_.push_back(rest < 0 ? -1 : static_cast<int>(std::floor(std::sqrt(rest))));
+    }
   for (int k = 0; k <= angular_steps * angular_range + 1; ++k) angular_table_.push_back(std::exp(-double(k) / angular_steps));
 }
 
@@ -64,7 +70,6 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
   if (share == 0) return own;
   const int reach = static_cast<int>(std::floor(radius_));
   const int side = 2 * reach + 1;
-  const double limit = radius_ * radius_;
   const auto& shell = rows.shell();
   // Per neighbouring row, the first shell voxel with x ≥ p.x − reach. Voxels come in shell order,
   // so along a row these only move forward.
@@ -75,9 +80,9 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
   for (int dz = -reach; dz <= reach; ++dz)
     for (int dy = -reach; dy <= reach; ++dy) {
       const int y = p[1] + dy, z = p[2] + dz;
+      const int half = half_width_[static_cast<std::size_t>((dz + reach) * side + dy + reach)];
+      if (half < 0 || y < 0 || z < 0 || y >= rows.ny() || z >= rows.nz()) continue;
       const int across = dy * dy + dz * dz;
-      if (across > limit || y < 0 || z < 0 || y >= rows.ny() || z >= rows.nz()) continue;
-      const int half = static_cast<int>(std::floor(std::sqrt(limit - across)));  // |dx| inside the ball
       const auto [first, last] = rows.row_range(y, z);
       std::size_t& k = cursor.first[static_cast<std::size_t>((dz + reach) * side + dy + reach)];
       if (!same_row) k = first;

@@ -57,6 +57,7 @@ class FeatureSmoothing {
   static constexpr int angular_steps = 64, angular_range = 20;
   double radius_, spatial_inverse_, angular_inverse_, full_share_disagreement_;
   std::vector<double> spatial_;        // by squared distance
+  std::vector<int> half_width_;        // by row offset (dz, dy)
   std::vector<double> angular_table_;  // exp(−k / angular_steps)
 };
 

@@ -14,9 +14,23 @@ option(VOXNORM_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(VOXNORM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VOXNORM_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(VOXNORM_WERROR "Treat warnings as errors" ON)
+# FFTW (GPL-2+) gives the tangent method a summation path whose cost does not grow with the
+# radius; without it that method always sums directly.
+option(VOXNORM_WITH_FFTW "Use FFTW 3 for the tangent method's whole-grid summation" ON)
 
 include(GNUInstallDirs)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 find_package(Threads REQUIRED)
+set(VOXNORM_HAVE_FFTW OFF)
+if(VOXNORM_WITH_FFTW)
+  find_package(FFTW3)
+  if(FFTW3_FOUND)
+    set(VOXNORM_HAVE_FFTW ON)
+  else()
+    message(WARNING "FFTW 3 not found (Debian: libfftw3-dev): building without the tangent method's FFT "
+                    "summation (automatic then means direct). -DVOXNORM_WITH_FFTW=OFF silences this.")
+  endif()
+endif()
 
 # Warnings and sanitizers apply to everything built here, not to consumers of the installed package.
 add_library(voxnorm_flags INTERFACE)
@@ -66,3 +80,6 @@ configure_package_config_file(cmake/voxnormConfig.cmake.in ${CMAKE_CURRENT_BINAR
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/voxnormConfigVersion.cmake COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/voxnormConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/voxnormConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxnorm)
+if(VOXNORM_HAVE_FFTW)
+  install(FILES cmake/FindFFTW3.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/voxnorm)
+endif()

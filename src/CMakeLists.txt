@@ -30,6 +30,12 @@ target_link_libraries(voxnorm PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen>)
 # cmake/voxnormConfig.cmake.in).
 find_package(PNG REQUIRED)
 target_link_libraries(voxnorm PRIVATE PNG::PNG)
+# FFTW: the tangent method's whole-grid (FFT) summation, normals/fft_correlation.cpp.
+if(VOXNORM_HAVE_FFTW)
+  target_sources(voxnorm PRIVATE normals/fft_correlation.cpp)
+  target_link_libraries(voxnorm PRIVATE FFTW3::fftw3)
+  target_compile_definitions(voxnorm PRIVATE VOXNORM_HAVE_FFTW=1)
+endif()
 target_include_directories(voxnorm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(voxnorm PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>

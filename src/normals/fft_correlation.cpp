@@ -1,0 +1,211 @@
+// FieldCorrelator on FFTW 3: real-to-complex transforms of the zero-padded grid, one set of plans
+// per correlator (FFTW_ESTIMATE: planning is quick and does not touch the arrays).
+#include "normals/fft_correlation.hpp"
+
+#include <fftw3.h>
+#if __has_include(<sys/mman.h>)
+#include <sys/mman.h>  // madvise
+#endif
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <mutex>
+#include <new>
+
+namespace voxnorm::detail {
+namespace {
+
+// FFTW's planner (and plan destruction) is not thread-safe; executing a plan is.
+std::mutex& planner_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+// Every array on a 64-byte boundary at least (executing a plan on new arrays needs them aligned
+// alike, to FFTW's SIMD width); large ones on 2 MiB boundaries and, on Linux, in transparent huge
+// pages where the system allows them: they are freshly allocated, and first touching them page
+// by page can cost more than the transforms.
+constexpr std::size_t huge_page = std::size_t{2} << 20;
+
+template <typename T>
+AlignedArray<T> allocate(std::size_t count) {
+  std::size_t bytes = sizeof(T) * std::max<std::size_t>(count, 1);
+  const std::size_t alignment = bytes >= huge_page ? huge_page : 64;
+  bytes = (bytes + alignment - 1) / alignment * alignment;
+  void* p = std::aligned_alloc(alignment, bytes);
+  if (!p) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+  if (alignment == huge_page) madvise(p, bytes, MADV_HUGEPAGE);  // advice only
+#endif
+  return AlignedArray<T>(static_cast<T*>(p));
+}
+
+fftw_complex* as_fftw(std::complex<double>* p) { return reinterpret_cast<fftw_complex*>(p); }
+
+}  // namespace
+
+void AlignedFree::operator()(void* p) const { std::free(p); }
+
+int smooth_size(int n) {
+  for (int m = std::max(n, 1);; ++m) {
+    int rest = m;
+    for (int p : {2, 3, 5, 7})
+      while (rest % p == 0) rest /= p;
+    if (rest == 1) return m;
+  }
+}
+
+std::array<int, 3> FieldCorrelator::padded_size(std::array<int, 3> n, std::array<int, 3> reach) {
+  std::array<int, 3> size{};
+  for (int a = 0; a < 3; ++a) size[a] = smooth_size(n[a] + reach[a]);
+  return size;
+}
+
+// The 3-D transforms as passes of 1-D transforms, in place. Layout: a real row holds 2·Hx doubles
+// (Hx = L_x/2 + 1), its spectrum Hx complex values; a z slab L_y rows, padded to `slab_` complex
+// values so that every slab starts as aligned as the first (plans run on any slab). Forward: x
+// and y per z slab, then z. Backward: y per slab (right after the product), then z only for the
+// rows y < ny, then x for the grid's rows. The backward y and z passes are forward transforms of
+// the conjugate (FFTW_ESTIMATE picks much slower backward plans for some sizes): then the x pass
+// gives each row reversed, out(−x).
+struct FieldCorrelator::Plans {
+  fftw_plan field_x = nullptr;   // x rows y < ny of one slab
+  fftw_plan kernel_x = nullptr;  // x rows of one slab
+  fftw_plan forward_y = nullptr;  // y columns of one slab
+  fftw_plan forward_z = nullptr;  // z columns, all
+  fftw_plan grid_z = nullptr;     // z columns y < ny
+  fftw_plan backward_x = nullptr;  // x rows y < ny, z < nz
+  Plans() = default;
+  Plans(const Plans&) = delete;
+  Plans& operator=(const Plans&) = delete;
+  ~Plans() {
+    const std::lock_guard<std::mutex> lock(planner_mutex());
+    for (fftw_plan p : {field_x, kernel_x, forward_y, forward_z, grid_z, backward_x})
+      if (p) fftw_destroy_plan(p);
+  }
+  bool complete() const { return field_x && kernel_x && forward_y && forward_z && grid_z && backward_x; }
+};
+
+FieldCorrelator::FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach, const std::vector<double>& field)
+    : size_(padded_size(n, reach)), plans_(std::make_unique<Plans>()) {
+  const int Lx = size_[0], Ly = size_[1], Lz = size_[2], Hx = Lx / 2 + 1;
+  row_ = 2 * static_cast<std::size_t>(Hx);
+  slab_ = (static_cast<std::size_t>(Hx) * Ly + 3) / 4 * 4;
+  spectrum_cells_ = slab_ * Lz;
+  scale_ = 1.0 / (static_cast<double>(Lx) * Ly * Lz);
+  field_spectrum_ = allocate<std::complex<double>>(spectrum_cells_);
+  fftw_complex* c = as_fftw(field_spectrum_.get());
+  double* r = reinterpret_cast<double*>(field_spectrum_.get());
+  const int S = static_cast<int>(slab_);
+  {
+    const std::lock_guard<std::mutex> lock(planner_mutex());
+    Plans& p = *plans_;
+    const fftw_iodim x_length{Lx, 1, 1};
+    const fftw_iodim field_rows{n[1], 2 * Hx, Hx}, kernel_rows{Ly, 2 * Hx, Hx};
+    p.field_x = fftw_plan_guru_dft_r2c(1, &x_length, 1, &field_rows, r, c, FFTW_ESTIMATE);
+    p.kernel_x = fftw_plan_guru_dft_r2c(1, &x_length, 1, &kernel_rows, r, c, FFTW_ESTIMATE);
+    const fftw_iodim y_length{Ly, Hx, Hx}, y_loop{Hx, 1, 1};
+    p.forward_y = fftw_plan_guru_dft(1, &y_length, 1, &y_loop, c, c, FFTW_FORWARD, FFTW_ESTIMATE);
+    const fftw_iodim z_length{Lz, S, S};
+    const fftw_iodim all_columns[2] = {{Hx, 1, 1}, {Ly, Hx, Hx}}, grid_columns[2] = {{Hx, 1, 1}, {n[1], Hx, Hx}};
+    p.forward_z = fftw_plan_guru_dft(1, &z_length, 2, all_columns, c, c, FFTW_FORWARD, FFTW_ESTIMATE);
+    p.grid_z = fftw_plan_guru_dft(1, &z_length, 2, grid_columns, c, c, FFTW_FORWARD, FFTW_ESTIMATE);
+    const fftw_iodim out_rows[2] = {{n[1], Hx, 2 * Hx}, {n[2], S, 2 * S}};
+    p.backward_x = fftw_plan_guru_dft_c2r(1, &x_length, 2, out_rows, c, r, FFTW_ESTIMATE);
+  }
+  if (!plans_->complete()) throw std::bad_alloc();
+  // The field's transform: its slabs z < nz, rows y < ny; the rest stays zero.
+  std::memset(static_cast<void*>(field_spectrum_.get()), 0, sizeof(std::complex<double>) * spectrum_cells_);
+  for (int z = 0; z < n[2]; ++z) {
+    for (int y = 0; y < n[1]; ++y)
+      std::copy_n(field.data() + static_cast<std::size_t>(n[0]) * (y + static_cast<std::size_t>(n[1]) * z), n[0],
+                  r + row_ * y + 2 * slab_ * z);
+    fftw_execute_dft_r2c(plans_->field_x, r + 2 * slab_ * z, c + slab_ * z);
+    fftw_execute_dft(plans_->forward_y, c + slab_ * z, c + slab_ * z);
+  }
+  fftw_execute_dft(plans_->forward_z, c, c);
+}
+
+FieldCorrelator::~FieldCorrelator() = default;
+
+FieldCorrelator::Work::Work(const FieldCorrelator& correlator)
+    : c_(correlator),
+      kernel_(allocate<std::complex<double>>(correlator.spectrum_cells_)),
+      product_(allocate<std::complex<double>>(correlator.spectrum_cells_)),
+      output_(reinterpret_cast<const double*>(product_.get())),
+      slab_used_(static_cast<std::size_t>(correlator.size_[2]), 0) {}
+
+void FieldCorrelator::Work::clear() {
+  std::memset(static_cast<void*>(kernel_.get()), 0, sizeof(std::complex<double>) * c_.spectrum_cells_);
+  std::fill(slab_used_.begin(), slab_used_.end(), 0);
+}
+
+void FieldCorrelator::Work::set_row(int dy, int dz, const double* m, int count, double negative, double positive) {
+  // Stored mirrored, at −d (mod L): the convolution of the field with the stored array is the
+  // correlation with k.
+  const auto& L = c_.size_;
+  const int iy = dy > 0 ? L[1] - dy : -dy, iz = dz > 0 ? L[2] - dz : -dz;
+  double* row = reinterpret_cast<double*>(kernel_.get()) + c_.row_ * iy + 2 * c_.slab_ * iz;
+  slab_used_[static_cast<std::size_t>(iz)] = 1;
+  if (negative != 0)
+    for (int t = 0; t < count; ++t) row[t] = negative * m[t];  // dx = −t
+  if (positive != 0)
+    for (int t = 1; t < count; ++t) row[L[0] - t] = positive * m[t];  // dx = t
+}
+
+void FieldCorrelator::Work::transform() {
+  fftw_complex* k = as_fftw(kernel_.get());
+  double* r = reinterpret_cast<double*>(kernel_.get());
+  for (std::size_t z = 0; z < slab_used_.size(); ++z) {
+    if (!slab_used_[z]) continue;  // zero, and its transform too
+    fftw_execute_dft_r2c(c_.plans_->kernel_x, r + 2 * c_.slab_ * z, k + c_.slab_ * z);
+    fftw_execute_dft(c_.plans_->forward_y, k + c_.slab_ * z, k + c_.slab_ * z);
+  }
+  fftw_execute_dft(c_.plans_->forward_z, k, k);
+}
+
+void FieldCorrelator::Work::correlate(const Image& image) {
+  // G = p·Re k̂ + i q·Im k̂ (+ the same of k̂(Rω) with u, v); the product's conjugate conj(F·G)
+  // written out by hand (std::complex's operator* checks for NaNs, which is slow), a slab at a
+  // time, each slab's y columns transformed while it is in cache.
+  const int Hx = c_.size_[0] / 2 + 1, Ly = c_.size_[1], Lz = c_.size_[2];
+  const double p = image.direct + image.direct_conj, q = image.direct - image.direct_conj;
+  const bool reflected = image.reflect == 1 || image.reflect == 2;
+  const double u = reflected ? image.reflected + image.reflected_conj : 0;
+  const double v = reflected ? image.reflected - image.reflected_conj : 0;
+  const double* f = reinterpret_cast<const double*>(c_.field_spectrum_.get());
+  const double* k = reinterpret_cast<const double*>(kernel_.get());
+  double* out = reinterpret_cast<double*>(product_.get());
+  fftw_complex* w = as_fftw(product_.get());
+  for (int z = 0; z < Lz; ++z) {
+    for (int y = 0; y < Ly; ++y) {
+      const std::size_t row = c_.row_ * y + 2 * c_.slab_ * z;
+      const double* fr = f + row;
+      const double* kr = k + row;
+      double* pr = out + row;
+      if (reflected) {
+        const int ry = image.reflect == 1 ? (Ly - y) % Ly : y, rz = image.reflect == 2 ? (Lz - z) % Lz : z;
+        const double* kq = k + c_.row_ * ry + 2 * c_.slab_ * rz;
+        for (int x = 0; x < Hx; ++x) {
+          const double a = fr[2 * x], b = fr[2 * x + 1];
+          const double gr = p * kr[2 * x] + u * kq[2 * x], gi = q * kr[2 * x + 1] + v * kq[2 * x + 1];
+          pr[2 * x] = a * gr - b * gi;
+          pr[2 * x + 1] = -(a * gi + b * gr);
+        }
+      } else {
+        for (int x = 0; x < Hx; ++x) {
+          const double a = fr[2 * x], b = fr[2 * x + 1];
+          const double gr = p * kr[2 * x], gi = q * kr[2 * x + 1];
+          pr[2 * x] = a * gr - b * gi;
+          pr[2 * x + 1] = -(a * gi + b * gr);
+        }
+      }
+    }
+    fftw_execute_dft(c_.plans_->forward_y, w + c_.slab_ * z, w + c_.slab_ * z);
+  }
+  fftw_execute_dft(c_.plans_->grid_z, w, w);
+  fftw_execute_dft_c2r(c_.plans_->backward_x, w, reinterpret_cast<double*>(product_.get()));
+}
+
+}  // namespace voxnorm::detail

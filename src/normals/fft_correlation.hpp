@@ -1,0 +1,89 @@
+// Correlation of a whole grid field with kernels of bounded support, by FFT (FFTW 3, double
+// precision): the tangent method's summation whose cost does not grow with the radius. Built
+// only with VOXNORM_WITH_FFTW (the library defines VOXNORM_HAVE_FFTW then).
+#pragma once
+
+#include <array>
+#include <complex>
+#include <cstddef>
+#include <memory>
+#include <vector>
+
+namespace voxnorm::detail {
+
+// Frees the correlator's arrays (std::aligned_alloc).
+struct AlignedFree {
+  void operator()(void* p) const;
+};
+template <typename T>
+using AlignedArray = std::unique_ptr<T[], AlignedFree>;
+
+// The smallest L ≥ n whose prime factors are all 2, 3, 5 or 7 (sizes FFTW transforms fastest).
+int smooth_size(int n);
+
+// out(c) = Σ_p field(p) · k(p − c) for every cell c of an n[0] × n[1] × n[2] grid (x fastest),
+// for kernels k supported on |d_a| ≤ reach[a]. Each axis is zero-padded to L_a ≥ n_a + reach_a,
+// so the circular convolution of the transforms equals the linear one on the grid. The 3-D
+// transforms run axis by axis, in place, skipping the rows that are zero (the field's padding,
+// a kernel's empty slabs) or not needed (outputs outside the grid), and x and y one z slab at a
+// time while the slab is in cache.
+class FieldCorrelator {
+ public:
+  FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach, const std::vector<double>& field);
+  ~FieldCorrelator();  // destroys the plans (under the planner's lock)
+  FieldCorrelator(const FieldCorrelator&) = delete;
+  FieldCorrelator& operator=(const FieldCorrelator&) = delete;
+
+  static std::array<int, 3> padded_size(std::array<int, 3> n, std::array<int, 3> reach);
+  std::array<int, 3> padded() const { return size_; }
+
+  // A kernel's spectrum k̂ and the correlations with its images. Each thread has its own Work
+  // (the plans may run on several threads at once, on different arrays); a kernel gives the same
+  // bytes whichever thread transforms it.
+  class Work {
+   public:
+    explicit Work(const FieldCorrelator& correlator);
+    Work(const Work&) = delete;
+    Work& operator=(const Work&) = delete;
+
+    void clear();  // k = 0
+    // One row of k, from magnitudes m[0..count): k(dx, dy, dz) = negative · m[−dx] for
+    // −count < dx ≤ 0 and positive · m[dx] for 0 < dx < count (count ≤ reach_x + 1).
+    void set_row(int dy, int dz, const double* m, int count, double negative, double positive);
+    void transform();  // k̂, after the rows are set
+
+    // The kernel correlated: k' with spectrum direct·k̂(ω) + direct_conj·conj(k̂(ω)) +
+    // reflected·k̂(Rω) + reflected_conj·conj(k̂(Rω)), R the reflection of axis `reflect` (1 = y or
+    // 2 = z; 0 or −1: no reflected terms). Since k is real, conj(k̂) is the spectrum of the
+    // mirrored kernel k(−d), and k̂(Rω) that of k(R d).
+    struct Image {
+      double direct = 1, direct_conj = 0, reflected = 0, reflected_conj = 0;
+      int reflect = -1;
+    };
+    // Computes out for an image of the transformed kernel; read it with at() until the next
+    // correlate() or clear().
+    void correlate(const Image& image);
+    double at(int x, int y, int z) const {  // the rows come out reversed (see correlate)
+      const std::size_t rx = x == 0 ? 0 : static_cast<std::size_t>(c_.size_[0] - x);
+      return output_[rx + c_.row_ * y + 2 * c_.slab_ * z] * c_.scale_;
+    }
+
+   private:
+    const FieldCorrelator& c_;
+    AlignedArray<std::complex<double>> kernel_, product_;  // each a real array and, in place, its spectrum
+    const double* output_;
+    std::vector<char> slab_used_;  // z slabs of the kernel with a row set
+  };
+
+ private:
+  std::array<int, 3> size_;
+  std::size_t row_ = 0;   // doubles per real row, 2·Hx (Hx = L_x/2 + 1 complex values)
+  std::size_t slab_ = 0;  // complex values per z slab: Hx·L_y, rounded up to 64 bytes
+  std::size_t spectrum_cells_ = 0;
+  double scale_ = 1;  // FFTW's transforms are unnormalised
+  AlignedArray<std::complex<double>> field_spectrum_;
+  struct Plans;
+  std::unique_ptr<Plans> plans_;
+};
+
+}  // namespace voxnorm::detail

@@ -16,7 +16,7 @@ struct NormalsArgs {
   std::vector<std::string> inputs;
   std::string output, out_dir;
   bool in_place = false, only_missing = false, force = false, json = false;
-  std::string method = "default", game = "auto", shell = "26";
+  std::string method = "default", game = "auto", shell = "26", summation = "auto";
   double range = 3.54;
   unsigned threads = 0;
 };
@@ -48,6 +48,15 @@ int run(const NormalsArgs& a) {
   options.radius = a.range;
   options.threads = a.threads;
   options.shell = a.shell == "6" ? ShellPolicy::face : ShellPolicy::shell26;
+  const std::pair<const char*, Summation> summations[] = {{"auto", Summation::automatic}, {"direct", Summation::direct},
+                                                          {"rows", Summation::rows},      {"grid", Summation::grid},
+                                                          {"fft", Summation::fft}};
+  for (const auto& [name, value] : summations)
+    if (a.summation == name) options.summation = value;
+  if (!summation_available(options.summation)) {
+    std::cerr << "voxnorm: error: --summation " << a.summation << ": this build has no FFTW (VOXNORM_WITH_FFTW)\n";
+    return exit_usage;
+  }
 
   std::vector<std::filesystem::path> outputs;
   std::set<std::filesystem::path> seen;
@@ -146,6 +155,11 @@ void add_normals(CLI::App& app, int& exit_code) {
   cmd->add_option("--shell", a->shell,
                   "Voxels that receive normals: 26 = any of 26 neighbours outside (default), 6 = a face outside")
       ->check(CLI::IsMember({"6", "26"}))
+      ->capture_default_str();
+  cmd->add_option("--summation", a->summation,
+                  "How sums are computed (same normals, different cost): auto picks the cheapest; direct per "
+                  "voxel; rows, grid (default method); fft (tangent method, builds with FFTW)")
+      ->check(CLI::IsMember({"auto", "direct", "rows", "grid", "fft"}))
       ->capture_default_str();
   cmd->add_flag("--only-missing", a->only_missing, "Recompute only voxels whose normal index is 0 or invalid");
   cmd->add_option("--threads", a->threads, "Worker threads (0 = all cores); the result does not depend on it")

@@ -29,12 +29,18 @@ const char* normal_method_name(NormalMethod method);
 // All methods, in the order --help and the evaluation list them.
 std::span<const NormalMethod> all_normal_methods();
 
-// How `default` sums its moments: `direct` per voxel over its whole neighbourhood (cost grows as
-// r³); `rows` smooths every grid row once and folds the rows of each voxel's neighbourhood
-// (grows as r², bounded by the grid); `grid` computes the moments of the whole grid with running
-// sums (independent of r). All give the same normals (to float rounding for `rows`); automatic
-// picks the cheapest.
-enum class Summation { automatic, direct, rows, grid };
+// How a method sums over its neighbourhoods; every way gives the same normals (to float
+// rounding), only the cost differs. `direct`: per voxel over its whole neighbourhood (cost grows
+// as r³, bounded by the grid). `default` also has `rows` (every grid row smoothed once, the rows
+// of each neighbourhood folded: grows as r², bounded by the grid) and `grid` (the moments of the
+// whole grid with running sums: independent of r). `tangent` also has `fft` (its sums for the
+// whole grid as FFT convolutions: independent of r; only in builds with FFTW, see
+// summation_available, else direct). A method without the requested way, and `automatic`, pick
+// the cheapest by a cost model.
+enum class Summation { automatic, direct, rows, grid, fft };
+
+// False for `fft` in a build without FFTW (VOXNORM_WITH_FFTW=OFF or FFTW not found).
+bool summation_available(Summation summation);
 
 struct NormalOptions {
   NormalMethod method = NormalMethod::best;

@@ -175,7 +175,7 @@ class DefaultEstimator : public Estimator {
     const double grid_cost = cells * grid_cost_per_cell;
     const bool grid_fits = cells * 7 * sizeof(double) < 4e9;  // peak: about 7 doubles per cell
     strategy_ = summation;
-    if (summation == Summation::automatic) {
+    if (summation == Summation::automatic || summation == Summation::fft) {  // fft: tangent only
       strategy_ = Summation::rows;
       if (direct_cost < rows_cost) strategy_ = Summation::direct;
       if (grid_fits && grid_cost < std::min(direct_cost, rows_cost)) strategy_ = Summation::grid;

@@ -44,6 +44,8 @@ const char* normal_method_name(NormalMethod method) {
 
 std::span<const NormalMethod> all_normal_methods() { return methods; }
 
+bool summation_available(Summation summation) { return summation != Summation::fft || detail::fft_available(); }
+
 namespace detail {
 
 std::unique_ptr<Estimator> make_neighbors(const Surface& surface);
@@ -62,7 +64,7 @@ std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOp
     case NormalMethod::best:
       return make_default(surface, radius, options.summation, voxels, options.threads);
     case NormalMethod::tangent:
-      return std::make_unique<TangentPlaneEstimator>(surface, radius);
+      return std::make_unique<TangentPlaneEstimator>(surface, radius, options.summation, voxels, options.threads);
     case NormalMethod::neighbors:
       return make_neighbors(surface);
     case NormalMethod::cubed:

@@ -3,9 +3,12 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <algorithm>
 #include <memory>
+#include <mutex>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -50,20 +53,78 @@ inline Vec3 normalized_or_zero(const Vec3& v) {
 }
 inline double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
+// The tangent method's sums at one voxel: the per-axis variation Σ|k_a| over the shell cells of
+// the ball, and for one normal axis the quarter sums of k, split on the two locked axes a0 < a1:
+// SW (d[a0] ≤ 0, d[a1] ≤ 0), NW (≤ 0, ≥ 0), SE (≥ 0, ≤ 0), NE (≥ 0, ≥ 0). The normal depends
+// only on the quarters' differences: the FFT path computes just those of the first cross product,
+// NE − SE and SW − SE, stored as NE and SW (SE and NW are 0).
+struct TangentSums {
+  Vec3 variation{0, 0, 0};
+  std::array<Vec3, 4> quarters{};  // SW, NW, SE, NE
+};
+
+// The normal axis: the axis of least variation, the first of equal ones.
+int tangent_normal_axis(const Vec3& variation);
+
 // The paper's tangent-plane method (tangent.cpp).
 class TangentPlaneEstimator : public Estimator {
  public:
+  // Sums directly per voxel.
   TangentPlaneEstimator(const Surface& surface, double radius);
+  // `summation`: direct, or fft (the whole grid at once by FFT convolutions, cost independent of
+  // the radius; needs FFTW), automatic (and any other value) picks the cheaper by a cost model.
+  // `voxels`: those that will be asked for; the FFT path sums them all here, on `threads`.
+  TangentPlaneEstimator(const Surface& surface, double radius, Summation summation,
+                        std::span<const std::array<int, 3>> voxels, unsigned threads);
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override;
-  std::size_t cache_cells() const { return kernel_.size(); }
-  std::size_t ball_cells() const { return ball_cells_; }
+  // The kernel cache (built when direct summation first needs it).
+  std::size_t cache_cells() const {
+    ensure_cache();
+    return kernel_.size();
+  }
+  std::size_t ball_cells() const {
+    ensure_cache();
+    return ball_cells_;
+  }
+  Summation strategy() const { return strategy_; }  // direct or fft
+  // Voxels the FFT path summed directly after all: one of the method's decisions (normal axis,
+  // zero cross product, a ray's cell) lay within the FFT's rounding bound of its threshold, or the
+  // voxel was not among `voxels`. With them the two paths give the same normals.
+  std::size_t direct_fallbacks() const { return fallbacks_.load(); }
+
+  // One voxel's sums, directly; quarters for `axis`, or for the voxel's own normal axis when
+  // axis < 0. False when no shell cell is in the ball (the sums are then 0).
+  bool direct_sums(int x, int y, int z, int axis, TangentSums& sums, Scratch& scratch) const;
+  // The same sums for many voxels by FFT (FFTW builds only; empty otherwise), as NE − SE and
+  // SW − SE only (see TangentSums). `axes`: the normal axis per voxel, or empty for each voxel's own.
+  std::vector<TangentSums> fft_sums(std::span<const std::array<int, 3>> voxels, std::span<const int> axes,
+                                    unsigned threads) const;
+  // A bound on |FFT sum − direct sum| for every component of every sum (the FFT's rounding).
+  double fft_noise() const;
 
  private:
+  void ensure_cache() const;
+  std::optional<Vec3> finish(int x, int y, int z, const TangentSums& sums, bool empty, double noise) const;
+  std::size_t cell(int x, int y, int z) const {
+    return static_cast<std::size_t>(x) + static_cast<std::size_t>(surface_.nx()) * (y + static_cast<std::size_t>(surface_.ny()) * z);
+  }
+
   const Surface& surface_;
-  int reach_;                 // ⌊r⌋: the kernel cache spans (2⌊r⌋+1)³ cells
-  std::vector<Vec3> kernel_;  // (c−p)/|c−p|³ for offsets d = p − c with 0 < |d| ≤ r, else 0
-  std::size_t ball_cells_ = 0;  // offsets with a non-zero kernel
+  double radius_;
+  std::array<int, 3> reach_;  // ⌊r⌋ clipped to the grid: the cache spans (2·reach_a+1) cells per axis
+  mutable std::once_flag cache_built_;
+  mutable std::vector<Vec3> kernel_;  // (c−p)/|c−p|³ for offsets d = p − c with 0 < |d| ≤ r, else 0
+  mutable std::size_t ball_cells_ = 0;  // offsets with a non-zero kernel
+  double kernel_l1_ = 0, kernel_l2_ = 0;  // Σ|k(d)| and (Σ|k(d)|²)^½ over the ball clipped to the grid
+  Summation strategy_ = Summation::direct;
+  std::vector<int> slot_;  // FFT path: per cell, its index in sums_, or −1
+  std::vector<TangentSums> sums_;
+  double noise_ = 0;
+  mutable std::atomic<std::size_t> fallbacks_{0};
 };
+
+// Whether this build has the FFT path (FFTW).
+bool fft_available();
 
 // Points away from the solid mass of the 26 neighbours, else along the open faces, else +z:
 // the fallback for voxels whose neighbourhood gives no direction (isolated voxels, needles).

@@ -1,9 +1,19 @@
 // The paper's tangent-plane normals ("Finding Surface Normals From Voxels", §2.3-2.5), following
 // Voxel Section Editor III where the paper leaves a gap (../shared/docs/normal-estimation.md §1.3).
+//
+// Every sum of the method is a correlation of the shell's indicator with a fixed kernel (the
+// three |k_a| for the variation, k's components masked to a quarter for the quarter sums), so
+// besides summing per voxel it can sum the whole grid at once by FFT: the cost then depends on
+// the grid, not on the radius.
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <mutex>
 
 #include "estimators.hpp"
+#if VOXNORM_HAVE_FFTW
+#include "normals/fft_correlation.hpp"
+#endif
 
 namespace voxnorm::detail {
 namespace {
@@ -14,84 +24,372 @@ Vec3 cross(const Vec3& a, const Vec3& b) {
 Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
 
-}  // namespace
+enum Quarter { south_west, north_west, south_east, north_east };
 
-TangentPlaneEstimator::TangentPlaneEstimator(const Surface& surface, double radius)
-    : surface_(surface), reach_(static_cast<int>(std::floor(radius))) {
-  // Paper §2.5: the derivative kernel is computed once and cached in a (2⌊r⌋+1)³ grid. The
-  // paper's formula (2) is the derivative of 1/|c−p|; VXLSE stores −d/|d|³ = (c−p)/|c−p|³.
-  const int side = 2 * reach_ + 1;
-  kernel_.assign(static_cast<std::size_t>(side) * side * side, Vec3{0, 0, 0});
-  for (int dz = -reach_; dz <= reach_; ++dz)
-    for (int dy = -reach_; dy <= reach_; ++dy)
-      for (int dx = -reach_; dx <= reach_; ++dx) {
-        const double d2 = dx * dx + dy * dy + dz * dz;
-        if (d2 == 0 || d2 > radius * radius) continue;  // Euclidean ball, centre excluded
-        const double inv3 = 1.0 / (d2 * std::sqrt(d2));
-        const int index = (dx + reach_) + side * ((dy + reach_) + side * (dz + reach_));
-        kernel_[index] = {-dx * inv3, -dy * inv3, -dz * inv3};
-        ++ball_cells_;
+// The locked axes a0 < a1 for a normal axis.
+std::array<int, 2> locked_axes(int normal_axis) { return {normal_axis == 0 ? 1 : 0, normal_axis == 2 ? 1 : 2}; }
+
+// Whether orient_by_ray_count gives n's answer for every direction within `margin` of n: no
+// cell a ray steps into is within reach of a cell boundary, and when the counts tie, the sign
+// prefer_sky goes by is not within reach of 0. Mirrors orient_by_ray_count's steps.
+bool ray_count_is_stable(const Surface& surface, int x, int y, int z, const Vec3& n, double margin) {
+  constexpr int steps = 12;
+  auto count_along = [&](double sign, bool& stable) {
+    int solids = 0;
+    int last[3] = {x, y, z};
+    const int start[3] = {x, y, z};
+    for (int s = 1; s <= steps; ++s) {
+      int c[3];
+      for (int a = 0; a < 3; ++a) {
+        const double t = start[a] + 0.5 + sign * s * n[a];
+        if (std::abs(t - std::round(t)) <= s * margin + 1e-12 * (1 + std::abs(t))) stable = false;
+        c[a] = static_cast<int>(std::floor(t));
       }
+      if (c[0] == last[0] && c[1] == last[1] && c[2] == last[2]) continue;
+      last[0] = c[0], last[1] = c[1], last[2] = c[2];
+      if (in_grid(surface, c[0], c[1], c[2]) && surface.inside(c[0], c[1], c[2])) ++solids;
+    }
+    return solids;
+  };
+  bool stable = true;
+  const int front = count_along(1, stable), back = count_along(-1, stable);
+  if (!stable) return false;
+  // A tie goes to prefer_sky, which looks at n's z first and at y and x only when z is exactly
+  // 0: a z within reach of 0 can go either way.
+  return front != back || std::abs(n[2]) > margin;
 }
 
-Vec3 TangentPlaneEstimator::normal_at(int x, int y, int z, Scratch& scratch) const {
-  std::vector<int>& selection = scratch.indices;
-  // §2.3: the neighbourhood is the surface voxels in the ball (VXLSE 1.4x: the shell cells).
-  selection.clear();
-  Vec3 variation{0, 0, 0};
-  // The ball, clipped to the section's grid (same order as the cache: z, then y, then x), so a
-  // large radius costs at most the grid's cells per voxel, not the whole ball's.
-  const int side = 2 * reach_ + 1;
-  for (int dz = std::max(-reach_, -z); dz <= std::min(reach_, surface_.nz() - 1 - z); ++dz)
-    for (int dy = std::max(-reach_, -y); dy <= std::min(reach_, surface_.ny() - 1 - y); ++dy)
-      for (int dx = std::max(-reach_, -x); dx <= std::min(reach_, surface_.nx() - 1 - x); ++dx) {
-        if (!surface_.in_shell(x + dx, y + dy, z + dz)) continue;
-        const int index = (dx + reach_) + side * ((dy + reach_) + side * (dz + reach_));
-        const Vec3& k = kernel_[index];
-        if (k[0] == 0 && k[1] == 0 && k[2] == 0) continue;  // outside the ball, or the voxel itself
-        selection.push_back(index);
-        for (int a = 0; a < 3; ++a) variation[a] += std::abs(k[a]);  // Σ positive − Σ negative
-      }
-  if (selection.empty()) return local_mass_fallback(surface_, x, y, z);  // isolated voxel
+#if VOXNORM_HAVE_FFTW
+// Cost of each path on one core, in nanoseconds (measured on this machine: ta_omcv and vengi_cc,
+// r = 3.54 to 100): direct, per cell of each voxel's clipped ball box; FFT, per N·log2(N) of one
+// transform of the padded grid (N cells) times the transforms' count in such units, plus the
+// planning and allocation.
+constexpr double direct_ns_per_cell = 2.8;
+constexpr double fft_transforms = 23;  // the field ½, variation 3·(1 + ½), 3 axes · 3 · (1 + 2·½)
+constexpr double fft_ns_per_point = 0.3;
+constexpr double fft_fixed_ns = 3e6;
+#endif
 
+}  // namespace
+
+int tangent_normal_axis(const Vec3& variation) {
   // The two axes of highest variation are "locked": the plane spreads along them.
   int normal_axis = 0;
   for (int a = 1; a < 3; ++a)
     if (variation[a] < variation[normal_axis]) normal_axis = a;
-  const int a0 = normal_axis == 0 ? 1 : 0;
-  const int a1 = normal_axis == 2 ? 1 : 2;
+  return normal_axis;
+}
 
+bool fft_available() {
+#if VOXNORM_HAVE_FFTW
+  return true;
+#else
+  return false;
+#endif
+}
+
+TangentPlaneEstimator::TangentPlaneEstimator(const Surface& surface, double radius)
+    : TangentPlaneEstimator(surface, radius, Summation::direct, {}, 1) {}
+
+TangentPlaneEstimator::TangentPlaneEstimator(const Surface& surface, double radius, Summation summation,
+                                             std::span<const std::array<int, 3>> voxels, unsigned threads)
+    : surface_(surface), radius_(radius) {
+  const int reach = static_cast<int>(std::floor(radius));
+  const int n[3] = {surface.nx(), surface.ny(), surface.nz()};
+  for (int a = 0; a < 3; ++a) reach_[a] = std::max(0, std::min(reach, n[a] - 1));
+  // ‖k‖₁ and ‖k‖₂ over the ball clipped to the grid, for the FFT's error bound (one octant,
+  // each offset counted with its mirror images).
+  double l2 = 0;
+  for (int dz = 0; dz <= reach_[2]; ++dz)
+    for (int dy = 0; dy <= reach_[1]; ++dy)
+      for (int dx = 0; dx <= reach_[0]; ++dx) {
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        if (d2 == 0 || d2 > radius * radius) continue;
+        const double images = (dx ? 2 : 1) * (dy ? 2 : 1) * (dz ? 2 : 1);
+        kernel_l1_ += images / d2;  // |k(d)| = 1/|d|²
+        l2 += images / (d2 * d2);
+      }
+  kernel_l2_ = std::sqrt(l2);
+
+  // Direct: every voxel visits its ball's box, clipped to the grid. FFT: a number of transforms of
+  // the padded grid, whatever the radius (which only sets the padding).
+  strategy_ = Summation::direct;
+  if (fft_available() && !voxels.empty() && summation != Summation::direct) {
+    bool use_fft = summation == Summation::fft;
+#if VOXNORM_HAVE_FFTW
+    if (!use_fft) {
+      double visits = 0;
+      for (const auto& v : voxels) {
+        double box = 1;
+        for (int a = 0; a < 3; ++a) box *= std::min(reach_[a], v[a]) + std::min(reach_[a], n[a] - 1 - v[a]) + 1;
+        visits += box;
+      }
+      const auto L = FieldCorrelator::padded_size({n[0], n[1], n[2]}, reach_);
+      const double cells = double(L[0]) * L[1] * L[2];
+      const double fft_cost = fft_transforms * cells * std::log2(std::max(cells, 2.0)) * fft_ns_per_point + fft_fixed_ns;
+      // Peak: the field's spectrum and two arrays per thread (a little over 8 bytes per cell each).
+      const double memory = cells * 8 * (1 + 2.0 * std::max(1u, threads == 0 ? std::thread::hardware_concurrency() : threads));
+      use_fft = visits * direct_ns_per_cell > fft_cost && memory < 2e9;
+    }
+#endif
+    if (use_fft) strategy_ = Summation::fft;
+  }
+  if (strategy_ == Summation::fft) {
+    sums_ = fft_sums(voxels, {}, threads);
+    noise_ = fft_noise();
+    slot_.assign(static_cast<std::size_t>(n[0]) * n[1] * n[2], -1);
+    for (std::size_t i = 0; i < voxels.size(); ++i) slot_[cell(voxels[i][0], voxels[i][1], voxels[i][2])] = static_cast<int>(i);
+  } else {
+    ensure_cache();
+  }
+}
+
+void TangentPlaneEstimator::ensure_cache() const {
+  std::call_once(cache_built_, [this] {
+    // Paper §2.5: the derivative kernel is computed once and cached in a (2⌊r⌋+1)³ grid, here
+    // clipped to the section's grid (offsets beyond it never reach a cell). The paper's formula
+    // (2) is the derivative of 1/|c−p|; VXLSE stores −d/|d|³ = (c−p)/|c−p|³.
+    const int sx = 2 * reach_[0] + 1, sy = 2 * reach_[1] + 1, sz = 2 * reach_[2] + 1;
+    kernel_.assign(static_cast<std::size_t>(sx) * sy * sz, Vec3{0, 0, 0});
+    for (int dz = -reach_[2]; dz <= reach_[2]; ++dz)
+      for (int dy = -reach_[1]; dy <= reach_[1]; ++dy)
+        for (int dx = -reach_[0]; dx <= reach_[0]; ++dx) {
+          const double d2 = dx * dx + dy * dy + dz * dz;
+          if (d2 == 0 || d2 > radius_ * radius_) continue;  // Euclidean ball, centre excluded
+          const double inv3 = 1.0 / (d2 * std::sqrt(d2));
+          const int index = (dx + reach_[0]) + sx * ((dy + reach_[1]) + sy * (dz + reach_[2]));
+          kernel_[index] = {-dx * inv3, -dy * inv3, -dz * inv3};
+          ++ball_cells_;
+        }
+  });
+}
+
+bool TangentPlaneEstimator::direct_sums(int x, int y, int z, int axis, TangentSums& sums, Scratch& scratch) const {
+  ensure_cache();
+  std::vector<int>& selection = scratch.indices;
+  // §2.3: the neighbourhood is the surface voxels in the ball (VXLSE 1.4x: the shell cells).
+  selection.clear();
+  sums = {};
+  // The ball, clipped to the section's grid (same order as the cache: z, then y, then x), so a
+  // large radius costs at most the grid's cells per voxel, not the whole ball's.
+  const int sx = 2 * reach_[0] + 1, sy = 2 * reach_[1] + 1;
+  for (int dz = std::max(-reach_[2], -z); dz <= std::min(reach_[2], surface_.nz() - 1 - z); ++dz)
+    for (int dy = std::max(-reach_[1], -y); dy <= std::min(reach_[1], surface_.ny() - 1 - y); ++dy)
+      for (int dx = std::max(-reach_[0], -x); dx <= std::min(reach_[0], surface_.nx() - 1 - x); ++dx) {
+        if (!surface_.in_shell(x + dx, y + dy, z + dz)) continue;
+        const int index = (dx + reach_[0]) + sx * ((dy + reach_[1]) + sy * (dz + reach_[2]));
+        const Vec3& k = kernel_[index];
+        if (k[0] == 0 && k[1] == 0 && k[2] == 0) continue;  // outside the ball, or the voxel itself
+        selection.push_back(index);
+        for (int a = 0; a < 3; ++a) sums.variation[a] += std::abs(k[a]);  // Σ positive − Σ negative
+      }
+  if (selection.empty()) return false;  // isolated voxel
+
+  const auto [a0, a1] = locked_axes(axis >= 0 ? axis : tangent_normal_axis(sums.variation));
   // Four quarter sums of the kernel, split at the voxel itself on the two locked axes (VXLSE
   // 1.37 and 1.4x); cells on a split line belong to both halves, as in VXLSE. The third axis is
   // integrated whole.
-  Vec3 south_west{0, 0, 0}, north_west{0, 0, 0}, south_east{0, 0, 0}, north_east{0, 0, 0};
   for (int index : selection) {
-    const int d[3] = {index % side - reach_, (index / side) % side - reach_, index / (side * side) - reach_};
+    const int d[3] = {index % sx - reach_[0], (index / sx) % sy - reach_[1], index / (sx * sy) - reach_[2]};
     const Vec3& k = kernel_[index];
     auto add = [&k](Vec3& v) {
       for (int a = 0; a < 3; ++a) v[a] += k[a];
     };
-    if (d[a0] <= 0 && d[a1] <= 0) add(south_west);
-    if (d[a0] <= 0 && d[a1] >= 0) add(north_west);
-    if (d[a0] >= 0 && d[a1] <= 0) add(south_east);
-    if (d[a0] >= 0 && d[a1] >= 0) add(north_east);
+    if (d[a0] <= 0 && d[a1] <= 0) add(sums.quarters[south_west]);
+    if (d[a0] <= 0 && d[a1] >= 0) add(sums.quarters[north_west]);
+    if (d[a0] >= 0 && d[a1] <= 0) add(sums.quarters[south_east]);
+    if (d[a0] >= 0 && d[a1] >= 0) add(sums.quarters[north_east]);
   }
+  return true;
+}
+
+std::optional<Vec3> TangentPlaneEstimator::finish(int x, int y, int z, const TangentSums& sums, bool empty,
+                                                  double noise) const {
+  // `noise` > 0: FFT sums, with errors up to it and only the first cross product's differences;
+  // any decision within reach of its threshold, or needing another product, is left to direct
+  // summation (nullopt).
+  if (empty) return local_mass_fallback(surface_, x, y, z);  // isolated voxel
+  const int normal_axis = tangent_normal_axis(sums.variation);
+  for (int a = 0; a < 3 && noise > 0; ++a)
+    if (a != normal_axis && std::abs(sums.variation[a] - sums.variation[normal_axis]) <= 2 * noise) return std::nullopt;
+  const auto& q = sums.quarters;
   // §2.4: the normal is the cross product of three vertices: VXLSE's (NE−SE)×(SW−SE), then the
   // other three corners in turn when that one is zero. All four have the same orientation.
-  const Vec3 candidates[4] = {
-      cross(sub(north_east, south_east), sub(south_west, south_east)),
-      cross(sub(north_west, north_east), sub(south_east, north_east)),
-      cross(sub(south_west, north_west), sub(north_east, north_west)),
-      cross(sub(south_east, south_west), sub(north_west, south_west)),
+  const std::array<Vec3, 2> edges[4] = {
+      {sub(q[north_east], q[south_east]), sub(q[south_west], q[south_east])},
+      {sub(q[north_west], q[north_east]), sub(q[south_east], q[north_east])},
+      {sub(q[south_west], q[north_west]), sub(q[north_east], q[north_west])},
+      {sub(q[south_east], q[south_west]), sub(q[north_west], q[south_west])},
   };
-  for (const Vec3& c : candidates) {
+  constexpr double zero_length = 1e-12;
+  const double edge_noise = std::sqrt(3.0) * noise;  // a difference the FFT computed, as a vector
+  for (const auto& [u, v] : edges) {
+    const Vec3 c = cross(u, v);
     const double length = norm(c);
-    if (length > 1e-12) {
-      return orient_by_ray_count(surface_, x, y, z, {c[0] / length, c[1] / length, c[2] / length});
+    const double length_noise = 2 * (edge_noise * (norm(u) + norm(v) + 2 * edge_noise) + edge_noise * edge_noise);
+    if (noise > 0 && length <= zero_length + length_noise) return std::nullopt;
+    if (length > zero_length) {
+      const Vec3 n{c[0] / length, c[1] / length, c[2] / length};
+      if (noise > 0 && !ray_count_is_stable(surface_, x, y, z, n, 2 * length_noise / length)) return std::nullopt;
+      return orient_by_ray_count(surface_, x, y, z, n);
     }
   }
   // A needle or a lone line of voxels: no plane. Documented fallback (the paper has none).
   return local_mass_fallback(surface_, x, y, z);
+}
+
+Vec3 TangentPlaneEstimator::normal_at(int x, int y, int z, Scratch& scratch) const {
+  if (strategy_ == Summation::fft) {
+    const int slot = slot_[cell(x, y, z)];
+    if (slot >= 0) {
+      // No shell cell in the ball: Σ_a|k_a| is 0, else at least 1/r² (one cell at most r away).
+      const TangentSums& s = sums_[static_cast<std::size_t>(slot)];
+      const double mass = s.variation[0] + s.variation[1] + s.variation[2];
+      const double threshold = 0.5 / (radius_ * radius_);
+      if (std::abs(mass - threshold) > 3 * noise_) {
+        if (const auto n = finish(x, y, z, s, mass < threshold, noise_)) return *n;
+      }
+    }
+    ++fallbacks_;
+  }
+  TangentSums sums;
+  const bool found = direct_sums(x, y, z, -1, sums, scratch);
+  return *finish(x, y, z, sums, !found, 0);
+}
+
+double TangentPlaneEstimator::fft_noise() const {
+#if VOXNORM_HAVE_FFTW
+  // A normwise bound for y = F⁻¹(F s · F k) in floating point: each transform errs by at most
+  // about ε·log2(N) of its norm, and |F k| ≤ ‖k‖₁, |F s| ≤ ‖s‖₁, so every output errs by less than
+  // 2ε·log2(N)·(2‖s‖₂‖k‖₁ + ‖s‖₁‖k‖₂) (twice the usual constant; tangent_test checks it holds).
+  // The field s is the shell's indicator; k any of the kernels, bounded by |k(d)|.
+  const auto L = FieldCorrelator::padded_size({surface_.nx(), surface_.ny(), surface_.nz()}, reach_);
+  const double cells = double(L[0]) * L[1] * L[2];
+  const double shell = double(surface_.shell().size());
+  return 2 * std::numeric_limits<double>::epsilon() * std::log2(std::max(cells, 2.0)) *
+         (2 * std::sqrt(shell) * kernel_l1_ + shell * kernel_l2_);
+#else
+  return 0;
+#endif
+}
+
+std::vector<TangentSums> TangentPlaneEstimator::fft_sums(std::span<const std::array<int, 3>> voxels,
+                                                         std::span<const int> axes, unsigned threads) const {
+#if VOXNORM_HAVE_FFTW
+  const std::array<int, 3> n{surface_.nx(), surface_.ny(), surface_.nz()};
+  std::vector<TangentSums> sums(voxels.size());
+  if (voxels.empty()) return sums;
+  std::vector<double> field(static_cast<std::size_t>(n[0]) * n[1] * n[2], 0.0);
+  for (const auto& p : surface_.shell()) field[cell(p[0], p[1], p[2])] = 1;
+  const FieldCorrelator correlator(n, reach_, field);
+
+  // |k_a(d)| = |d_a|/|d|³ over one octant (d ≥ 0) of the clipped ball, 0 outside it: every kernel
+  // below is these magnitudes with signs. Rows along x, for each (|dy|, |dz|).
+  const int ox = reach_[0] + 1, oy = reach_[1] + 1, oz = reach_[2] + 1;
+  std::array<std::vector<double>, 3> octant;
+  for (auto& o : octant) o.assign(static_cast<std::size_t>(ox) * oy * oz, 0.0);
+  for (int dz = 0; dz < oz; ++dz)
+    for (int dy = 0; dy < oy; ++dy)
+      for (int dx = 0; dx < ox; ++dx) {
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        if (d2 == 0 || d2 > radius_ * radius_) continue;
+        const double inv3 = 1.0 / (d2 * std::sqrt(d2));
+        const std::size_t i = dx + static_cast<std::size_t>(ox) * (dy + static_cast<std::size_t>(oy) * dz);
+        octant[0][i] = dx * inv3, octant[1][i] = dy * inv3, octant[2][i] = dz * inv3;
+      }
+  auto octant_row = [&](int component, int dy, int dz) {
+    return octant[static_cast<std::size_t>(component)].data() +
+           static_cast<std::size_t>(ox) * (std::abs(dy) + static_cast<std::size_t>(oy) * std::abs(dz));
+  };
+  auto sign = [](int v) { return v > 0 ? 1.0 : v < 0 ? -1.0 : 0.0; };
+
+  // Working memory per thread, allocated here on the calling thread (so that it comes from this
+  // thread's malloc arena, which keeps it for the next call) and kept for both passes: fresh
+  // pages cost more than the arithmetic.
+  const unsigned workers = std::max(1u, std::min(threads == 0 ? std::thread::hardware_concurrency() : threads, 9u));
+  std::mutex pool_mutex;
+  std::vector<std::unique_ptr<FieldCorrelator::Work>> pool;
+  for (unsigned t = 0; t < workers; ++t) pool.push_back(std::make_unique<FieldCorrelator::Work>(correlator));
+  auto acquire = [&] {
+    const std::lock_guard<std::mutex> lock(pool_mutex);
+    auto w = std::move(pool.back());
+    pool.pop_back();
+    return w;
+  };
+  auto release = [&](std::unique_ptr<FieldCorrelator::Work> w) {
+    const std::lock_guard<std::mutex> lock(pool_mutex);
+    pool.push_back(std::move(w));
+  };
+
+  // The variation: Σ|k_a| for a = 0, 1, 2.
+  parallel_for(3, threads, 1, [&](std::size_t begin, std::size_t end) {
+    auto held = acquire();
+    FieldCorrelator::Work& work = *held;
+    for (std::size_t a = begin; a < end; ++a) {
+      work.clear();
+      for (int dz = -reach_[2]; dz <= reach_[2]; ++dz)
+        for (int dy = -reach_[1]; dy <= reach_[1]; ++dy) work.set_row(dy, dz, octant_row(int(a), dy, dz), ox, 1, 1);
+      work.transform();
+      work.correlate({});
+      for (std::size_t i = 0; i < voxels.size(); ++i) sums[i].variation[a] = work.at(voxels[i][0], voxels[i][1], voxels[i][2]);
+    }
+    release(std::move(held));
+  });
+
+  // The quarter differences of the first cross product, NE − SE and SW − SE, only for the normal
+  // axes that occur (the other products are needed only where this one is zero, which is rare:
+  // those voxels are summed directly). One kernel spectrum per axis and component, SW's
+  // (d[a0] ≤ 0, d[a1] ≤ 0); the other quarters are images of it. k is odd, so a quarter's mirror
+  // −k(−d) is the opposite quarter (SW → NE), and reflecting a1 turns SW into NW, with s = −1 for
+  // k's a1 component (+1 for the others): NE = −conj(ŜW) and SE = −s·conj(ŜW(Rω)) in the spectrum.
+  std::array<std::vector<std::size_t>, 3> by_axis;
+  for (std::size_t i = 0; i < voxels.size(); ++i)
+    by_axis[static_cast<std::size_t>(axes.empty() ? tangent_normal_axis(sums[i].variation) : axes[i])].push_back(i);
+  std::vector<std::array<int, 2>> jobs;  // normal axis, component
+  for (int axis = 0; axis < 3; ++axis)
+    if (!by_axis[static_cast<std::size_t>(axis)].empty())
+      for (int component = 0; component < 3; ++component) jobs.push_back({axis, component});
+  parallel_for(jobs.size(), threads, 1, [&](std::size_t begin, std::size_t end) {
+    auto held = acquire();
+    FieldCorrelator::Work& work = *held;
+    for (std::size_t j = begin; j < end; ++j) {
+      const auto [axis, component] = jobs[j];
+      const auto [a0, a1] = locked_axes(axis);
+      // k_c(d) = −sign(d_c)·|k_c(d)| on SW: rows with d[a0] ≤ 0 and d[a1] ≤ 0 (and dx ≤ 0 only,
+      // when x is locked).
+      work.clear();
+      for (int dz = -reach_[2]; dz <= reach_[2]; ++dz)
+        for (int dy = -reach_[1]; dy <= reach_[1]; ++dy) {
+          const int d[3] = {0, dy, dz};
+          if ((a0 != 0 && d[a0] > 0) || d[a1] > 0) continue;
+          const double row_sign = component == 0 ? 0 : -sign(d[component]);
+          const double negative = component == 0 ? 1 : row_sign;   // dx ≤ 0: −sign(dx) = +1
+          const double positive = a0 == 0 ? 0 : component == 0 ? -1 : row_sign;
+          work.set_row(dy, dz, octant_row(component, dy, dz), ox, negative, positive);
+        }
+      work.transform();
+      const double s = component == a1 ? -1 : 1;
+      using Image = FieldCorrelator::Work::Image;
+      const struct {
+        Quarter quarter;
+        Image image;
+      } differences[2] = {
+          {north_east, {0, -1, 0, s, a1}},  // NE − SE = −conj(ŜW) + s·conj(ŜW(Rω))
+          {south_west, {1, 0, 0, s, a1}},   // SW − SE = ŜW + s·conj(ŜW(Rω))
+      };
+      for (const auto& difference : differences) {
+        work.correlate(difference.image);
+        for (std::size_t i : by_axis[static_cast<std::size_t>(axis)])
+          sums[i].quarters[difference.quarter][component] = work.at(voxels[i][0], voxels[i][1], voxels[i][2]);
+      }
+    }
+    release(std::move(held));
+  });
+  return sums;
+#else
+  (void)voxels, (void)axes, (void)threads;
+  return {};
+#endif
 }
 
 }  // namespace voxnorm::detail

@@ -4,6 +4,7 @@
 #include "test_support.hpp"
 #include "voxnorm/files.hpp"
 #include "voxnorm/normal_table.hpp"
+#include "voxnorm/normals.hpp"
 #include "voxnorm/shapes.hpp"
 
 namespace voxnorm {
@@ -70,6 +71,24 @@ TEST(NormalsCli, SameBytesWhateverTheThreadCount) {
   ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "all.vxl"), dir.path()).exit_code, 0);
   EXPECT_EQ(test::read_bytes(dir / "one.vxl"), test::read_bytes(dir / "two.vxl"));
   EXPECT_EQ(test::read_bytes(dir / "one.vxl"), test::read_bytes(dir / "all.vxl"));
+}
+
+// The tangent method summed for the whole grid by FFT gives the direct sums' normals (the same
+// bytes here), also on several threads; --summation is checked like the other options.
+TEST(NormalsCli, TangentSummationFftGivesTheDirectBytes) {
+  test::ScratchDir dir;
+  const auto model = write_example(dir);
+  const std::string tangent = " --method tangent --range 20 --summation ";
+  if (!summation_available(Summation::fft)) {
+    EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "f.vxl") + tangent + "fft", dir.path()).exit_code, 1);
+    GTEST_SKIP() << "built without FFTW (VOXNORM_WITH_FFTW)";
+  }
+  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "d.vxl") + tangent + "direct", dir.path()).exit_code, 0);
+  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "f1.vxl") + tangent + "fft --threads 1", dir.path()).exit_code, 0);
+  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "f2.vxl") + tangent + "fft --threads 2", dir.path()).exit_code, 0);
+  EXPECT_EQ(test::read_bytes(dir / "d.vxl"), test::read_bytes(dir / "f1.vxl"));
+  EXPECT_EQ(test::read_bytes(dir / "f1.vxl"), test::read_bytes(dir / "f2.vxl"));
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + tangent + "fast", dir.path()).exit_code, 1);
 }
 
 TEST(NormalsCli, OnlyMissingKeepsExistingNormals) {

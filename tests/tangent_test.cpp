@@ -214,3 +214,143 @@ TEST(TangentCorpus, AgreesWithTheShippedNormalsOfAWellNormalledModel) {
 
 }  // namespace
 }  // namespace voxnorm
+
+// The tangent method's two ways of summing: per voxel (direct) and for the whole grid by FFT
+// convolutions (needs FFTW). Shapes digitized here, radii from the default to beyond the grid.
+namespace voxnorm {
+namespace {
+
+struct Shape {
+  const char* name;
+  VoxelGrid grid;
+  bool degenerate = false;  // no plane through the neighbourhood (needles): the FFT path sums directly
+};
+
+std::vector<Shape> fft_shapes() {
+  auto one = [](int, int, int) { return std::uint8_t{1}; };
+  std::vector<Shape> shapes;
+  shapes.push_back({"sphere", digitize([](const Vec3& p) { return std::hypot(p[0] - 15.3, p[1] - 14.8, p[2] - 15.1) - 11; },
+                                       31, 30, 31, one)});
+  shapes.push_back({"torus", digitize([](const Vec3& p) {
+                                        const double ring = std::hypot(p[0] - 18.2, p[1] - 17.6) - 11;
+                                        return std::hypot(ring, p[2] - 8.4) - 4.5;
+                                      },
+                                      37, 36, 17, one)});
+  return shapes;
+}
+
+constexpr double fft_radii[] = {3.54, 10, 60};  // 60: beyond every grid above
+
+// Max |a − b| over the voxels and components of one quantity, and the largest |b| of it.
+struct Error {
+  double worst = 0, scale = 0;
+  void add(double a, double b) {
+    worst = std::max(worst, std::abs(a - b));
+    scale = std::max(scale, std::abs(b));
+  }
+};
+
+TEST(TangentSummation, FftSumsEqualDirectSums) {
+  if (!detail::fft_available()) GTEST_SKIP() << "built without FFTW (VOXNORM_WITH_FFTW)";
+  for (const Shape& shape : fft_shapes()) {
+    const Surface surface(shape.grid, ShellPolicy::shell26);
+    const auto& shell = surface.shell();
+    for (double r : fft_radii) {
+      const detail::TangentPlaneEstimator estimator(surface, r);
+      std::vector<detail::TangentSums> direct(shell.size());
+      std::vector<int> axes(shell.size());
+      detail::Scratch scratch;
+      for (std::size_t i = 0; i < shell.size(); ++i) {
+        estimator.direct_sums(shell[i][0], shell[i][1], shell[i][2], -1, direct[i], scratch);
+        axes[i] = detail::tangent_normal_axis(direct[i].variation);
+      }
+      // Quarters for the direct path's normal axes. The FFT path gives NE − SE and SW − SE (the
+      // differences the normal is made of), stored as NE and SW.
+      const auto fft = estimator.fft_sums(shell, axes, 2);
+      ASSERT_EQ(fft.size(), shell.size());
+      Error variation, north_east, south_west;
+      for (std::size_t i = 0; i < shell.size(); ++i) {
+        const auto& q = direct[i].quarters;
+        for (int a = 0; a < 3; ++a) {
+          variation.add(fft[i].variation[a], direct[i].variation[a]);
+          north_east.add(fft[i].quarters[3][a], q[3][a] - q[2][a]);
+          south_west.add(fft[i].quarters[0][a], q[0][a] - q[2][a]);
+        }
+      }
+      // 1e-4 relative to the largest magnitude of the quantity over the voxels (the FFT's errors
+      // are absolute, alike for every voxel); and within the bound the FFT path's decisions use.
+      for (const auto& [name, e] : {std::pair{"variation", variation}, {"NE - SE", north_east}, {"SW - SE", south_west}}) {
+        EXPECT_GT(e.scale, 0) << shape.name << " r " << r << " " << name;
+        EXPECT_LE(e.worst, 1e-4 * e.scale) << shape.name << " r " << r << " " << name;
+        EXPECT_LE(e.worst, estimator.fft_noise()) << shape.name << " r " << r << " " << name;
+      }
+      std::printf("%s r %.2f: max |fft - direct| variation %.2g (of %.3g), NE-SE %.2g, SW-SE %.2g; bound %.2g\n", shape.name, r,
+                  variation.worst, variation.scale, north_east.worst, south_west.worst, estimator.fft_noise());
+    }
+  }
+}
+
+NormalOptions tangent_by(Summation summation, double radius, unsigned threads = 2) {
+  NormalOptions o = tangent(radius, threads);
+  o.summation = summation;
+  return o;
+}
+
+TEST(TangentSummation, FftNormalsEqualDirectNormals) {
+  if (!detail::fft_available()) GTEST_SKIP() << "built without FFTW (VOXNORM_WITH_FFTW)";
+  std::vector<Shape> shapes = fft_shapes();
+  const ExampleModel example = make_example_model();
+  for (const Section& s : example.model.sections) shapes.push_back({"example section", s.grid});
+  // Degenerate neighbourhoods: on a needle the first cross product vanishes.
+  VoxelGrid needle(20, 5, 5), wall(20, 20, 5);
+  for (int x = 2; x < 18; ++x) needle.set(x, 2, 2, {1, 0});
+  for (int y = 2; y < 18; ++y)
+    for (int x = 2; x < 18; ++x) wall.set(x, y, 2, {1, 0});
+  shapes.push_back({"needle", needle, true});
+  shapes.push_back({"one-voxel wall", wall});
+  const NormalTable& table = NormalTable::red_alert_2();
+  for (const Shape& shape : shapes) {
+    const Surface surface(shape.grid, ShellPolicy::shell26);
+    const auto& shell = surface.shell();
+    for (double r : fft_radii) {
+      const auto direct = estimate_normals(surface, shell, tangent_by(Summation::direct, r));
+      const auto fft = estimate_normals(surface, shell, tangent_by(Summation::fft, r));
+      ASSERT_EQ(direct.size(), fft.size());
+      std::size_t disagree = 0;
+      for (std::size_t i = 0; i < shell.size(); ++i)
+        if (!(angle_deg(direct[i], fft[i]) < 1e-3) && table.nearest(direct[i]) != table.nearest(fft[i])) ++disagree;
+      EXPECT_EQ(disagree, 0u) << shape.name << " r " << r;
+      // The FFT path's result does not depend on the thread count either.
+      EXPECT_EQ(fft, estimate_normals(surface, shell, tangent_by(Summation::fft, r, 1))) << shape.name << " r " << r;
+      EXPECT_EQ(fft, estimate_normals(surface, shell, tangent_by(Summation::fft, r, 5))) << shape.name << " r " << r;
+
+      const detail::TangentPlaneEstimator estimator(surface, r, Summation::fft, shell, 2);
+      detail::Scratch scratch;
+      for (const auto& p : shell) estimator.normal_at(p[0], p[1], p[2], scratch);
+      std::printf("%s r %.2f: %zu voxels, %zu summed directly by the FFT path (decisions within its rounding)\n", shape.name,
+                  r, shell.size(), estimator.direct_fallbacks());
+      if (!shape.degenerate) {
+        EXPECT_LT(estimator.direct_fallbacks(), shell.size() / 10) << shape.name << " r " << r;
+      }
+    }
+  }
+}
+
+TEST(TangentSummation, AutomaticSumsDirectlyAtSmallRadiiAndByFftAtLargeOnes) {
+  const VoxelGrid grid = fft_shapes()[0].grid;
+  const Surface surface(grid, ShellPolicy::shell26);
+  const auto& shell = surface.shell();
+  using detail::TangentPlaneEstimator;
+  EXPECT_EQ(TangentPlaneEstimator(surface, 3.54, Summation::automatic, shell, 2).strategy(), Summation::direct);
+  EXPECT_EQ(TangentPlaneEstimator(surface, 60, Summation::direct, shell, 2).strategy(), Summation::direct);
+  // Only the voxels asked for are summed: a handful costs less directly, whatever the radius.
+  EXPECT_EQ(TangentPlaneEstimator(surface, 60, Summation::automatic, std::span(shell).first(5), 2).strategy(),
+            Summation::direct);
+  const Summation large = detail::fft_available() ? Summation::fft : Summation::direct;
+  EXPECT_EQ(TangentPlaneEstimator(surface, 60, Summation::automatic, shell, 2).strategy(), large);
+  EXPECT_EQ(TangentPlaneEstimator(surface, 3.54, Summation::fft, shell, 2).strategy(), large);
+  EXPECT_EQ(summation_available(Summation::fft), detail::fft_available());
+}
+
+}  // namespace
+}  // namespace voxnorm

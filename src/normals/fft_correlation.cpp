@@ -59,6 +59,7 @@ int smooth_size(int n) {
 std::array<int, 3> FieldCorrelator::padded_size(std::array<int, 3> n, std::array<int, 3> reach) {
   std::array<int, 3> size{};
   for (int a = 0; a < 3; ++a) size[a] = smooth_size(n[a] + reach[a]);
+  while (size[0] % 2) size[0] = smooth_size(size[0] + 1);  // x, the real axis: even (FFTW's r2c is faster)
   return size;
 }
 

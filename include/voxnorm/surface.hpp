@@ -3,7 +3,10 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <memory>
 #include <vector>
 
 #include "voxnorm/model.hpp"
@@ -32,14 +35,24 @@ class Surface {
   bool inside(int x, int y, int z) const { return (label(x, y, z) & 3) != outside; }
   bool outside_cell(int x, int y, int z) const { return (label(x, y, z) & 3) == outside; }
   bool in_shell(int x, int y, int z) const { return (label(x, y, z) & shell_flag) != 0; }
-  std::uint8_t label(int x, int y, int z) const { return labels_(x + 1, y + 1, z + 1); }
+  std::uint8_t label(int x, int y, int z) const { return labels_[index(x, y, z)]; }
   // The voxels that receive normals, x fastest then y then z.
   const std::vector<std::array<int, 3>>& shell() const { return shell_; }
   std::size_t cavity_cells() const { return cavity_cells_; }
 
  private:
+  struct Free {
+    void operator()(std::uint8_t* p) const noexcept { std::free(p); }
+  };
+  // Index of section cell (x, y, z) in the padded grid, x fastest; −1 to n are valid.
+  std::size_t index(int x, int y, int z) const {
+    return static_cast<std::size_t>(x + 1) + row_ * static_cast<std::size_t>(y + 1) + slice_ * static_cast<std::size_t>(z + 1);
+  }
+
   int nx_, ny_, nz_;
-  Grid3<std::uint8_t> labels_;  // the section grid with one outside cell of padding on every side
+  std::size_t row_, slice_;  // strides of the padded grid: nx + 2 and (nx + 2)(ny + 2)
+  // The section grid with one outside cell of padding on every side.
+  std::unique_ptr<std::uint8_t[], Free> labels_;
   std::vector<std::array<int, 3>> shell_;
   std::size_t cavity_cells_ = 0;
 };

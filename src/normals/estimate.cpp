@@ -1,8 +1,10 @@
 // Method dispatch, threading, the shared sign and fallback rules, and writing normals back.
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
+#include "common/memory.hpp"
 #include "estimators.hpp"
 
 namespace voxnorm {
@@ -194,40 +196,84 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
   const NormalTable* old_table = NormalTable::for_type(section.normal_type);
   const bool table_changes = old_table != &table;
   stats.surface_voxels = surface.shell().size();
+  std::array<bool, 256> has_direction{};
+  if (old_table)
+    for (int i = 0; i < 256; ++i) has_direction[static_cast<std::size_t>(i)] = old_table->valid(static_cast<std::uint8_t>(i));
 
-  std::vector<std::array<int, 3>> targets;
-  std::vector<std::array<int, 3>> keep;  // voxels whose existing direction is carried over
+  // The voxels to estimate and those whose direction is carried over, x fastest then y then z:
+  // collected slice by slice on all threads, each block of slices in order, blocks joined in z
+  // order (the same lists whatever the thread count).
   VoxelGrid& grid = section.grid;
-  for (int z = 0; z < grid.nz(); ++z)
-    for (int y = 0; y < grid.ny(); ++y)
-      for (int x = 0; x < grid.nx(); ++x) {
-        if (!grid.solid(x, y, z)) continue;
-        ++stats.voxels;
-        const std::uint8_t index = grid.at(x, y, z).normal;
-        const bool has_direction = old_table && old_table->valid(index);
-        const bool missing = !has_direction || index == 0;
-        if (surface.in_shell(x, y, z) ? (!only_missing || missing) : !has_direction) {
-          targets.push_back({x, y, z});
-        } else if (table_changes) {
-          keep.push_back({x, y, z});
+  const int nx = grid.nx(), ny = grid.ny(), nz = grid.nz();
+  struct Part {
+    std::vector<std::array<int, 3>> targets, keep;
+    std::size_t voxels = 0;
+  };
+  std::vector<Part> parts(static_cast<std::size_t>(nz));  // indexed by the block's first slice
+  const std::uint8_t* const occupancy = grid.occupancy().data();
+  const Voxel* const voxels = grid.voxels().data();
+  const std::size_t slice = std::max<std::size_t>(1, static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
+  detail::parallel_for(static_cast<std::size_t>(nz), options.threads, std::max<std::size_t>(1, (1 << 16) / slice),
+                       [&](std::size_t begin, std::size_t end) {
+    if (begin >= end) return;
+    Part& part = parts[begin];
+    for (std::size_t zz = begin; zz < end; ++zz)
+      for (int y = 0; y < ny; ++y) {
+        const int z = static_cast<int>(zz);
+        const std::size_t row = static_cast<std::size_t>(nx) * (static_cast<std::size_t>(y) + static_cast<std::size_t>(ny) * zz);
+        for (int x = 0; x < nx; ++x) {
+          if (!occupancy[row + static_cast<std::size_t>(x)]) continue;
+          ++part.voxels;
+          const std::uint8_t index = voxels[row + static_cast<std::size_t>(x)].normal;
+          const bool has = has_direction[index];
+          const bool missing = !has || index == 0;
+          if (surface.in_shell(x, y, z) ? (!only_missing || missing) : !has) {
+            part.targets.push_back({x, y, z});
+          } else if (table_changes) {
+            part.keep.push_back({x, y, z});
+          }
         }
       }
-  const std::vector<Vec3> normals = estimate_normals(surface, targets, options);
-  std::vector<std::uint8_t> indices(targets.size());
-  detail::parallel_for(targets.size(), options.threads, 1024, [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) indices[i] = table.nearest(normals[i]);
   });
-  for (std::size_t i = 0; i < targets.size(); ++i) {
-    Voxel& v = grid.at(targets[i][0], targets[i][1], targets[i][2]);
-    stats.changed += indices[i] != v.normal;
-    v.normal = indices[i];
+  std::size_t target_count = 0, keep_count = 0;
+  for (const Part& p : parts) target_count += p.targets.size(), keep_count += p.keep.size(), stats.voxels += p.voxels;
+  std::vector<std::array<int, 3>> targets, keep;
+  targets.reserve(target_count);
+  detail::advise_huge_pages(targets.data(), target_count * sizeof(targets[0]));
+  keep.reserve(keep_count);
+  for (Part& p : parts) {
+    targets.insert(targets.end(), p.targets.begin(), p.targets.end());
+    keep.insert(keep.end(), p.keep.begin(), p.keep.end());
+    p = Part{};
   }
-  for (const auto& p : keep) {
-    Voxel& v = grid.at(p[0], p[1], p[2]);
-    const std::uint8_t index = table.nearest(*old_table->direction(v.normal));
-    stats.changed += index != v.normal;
-    v.normal = index;
-  }
+
+  // Estimation and snapping in one pass; every voxel is written by one thread only, and the
+  // estimators read the surface, never the grid.
+  std::atomic<std::size_t> changed{0};
+  const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(surface, options, targets);
+  detail::parallel_for(targets.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
+    detail::Scratch scratch;  // one per thread: no allocation per voxel
+    std::size_t block_changed = 0;
+    for (std::size_t i = begin; i < end; ++i) {
+      const auto& p = targets[i];
+      const std::uint8_t index = table.nearest(estimator->normal_at(p[0], p[1], p[2], scratch));
+      Voxel& v = grid.at(p[0], p[1], p[2]);
+      block_changed += index != v.normal;
+      v.normal = index;
+    }
+    changed += block_changed;
+  });
+  detail::parallel_for(keep.size(), options.threads, 1024, [&](std::size_t begin, std::size_t end) {
+    std::size_t block_changed = 0;
+    for (std::size_t i = begin; i < end; ++i) {
+      Voxel& v = grid.at(keep[i][0], keep[i][1], keep[i][2]);
+      const std::uint8_t index = table.nearest(*old_table->direction(v.normal));
+      block_changed += index != v.normal;
+      v.normal = index;
+    }
+    changed += block_changed;
+  });
+  stats.changed = changed;
   stats.recomputed = targets.size();
   section.normal_type = table.type();
   return stats;

@@ -1,6 +1,7 @@
-// bench_table [--out docs/performance.md] [--cli build/apps/voxnorm/voxnorm] [--quick]: runs every
-// case in its own process (so that peak memory is the case's own), prints one table and writes
-// the performance page. Times are medians of repeated runs on this (shared, noisy) machine;
+// bench_table [--out docs/performance.md] [--cli build/apps/voxnorm/voxnorm] [--quick] [--only TEXT]:
+// runs every case (with --only, those whose "model method" contains TEXT, e.g. "ta_omcv default"
+// or "sphere"; no page is written then) in its own process (so that peak memory is the case's
+// own), prints one table and writes the performance page. Times are medians of repeated runs on this (shared, noisy) machine;
 // the ratios that the targets talk about are measured in the same run, pairs interleaved.
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -31,8 +32,14 @@ struct Result {
   std::size_t voxels = 0;   // surface voxels
 };
 
-// Runs `work` (which returns surface voxels) `repeats` times in a child process.
-Result in_child(const std::function<std::size_t()>& work, int repeats, double timeout_s) {
+// A case: `prepare` (untimed) before every timed `run` (which returns surface voxels).
+struct Case {
+  std::function<void()> prepare;
+  std::function<std::size_t()> run;
+};
+
+// Runs the case `repeats` times in a child process.
+Result in_child(const Case& work, int repeats, double timeout_s) {
   int fd[2];
   if (pipe(fd) != 0) return {};
   const pid_t pid = fork();
@@ -40,10 +47,12 @@ Result in_child(const std::function<std::size_t()>& work, int repeats, double ti
     close(fd[0]);
     std::vector<double> times;
     std::size_t voxels = 0;
-    voxels = work();  // warm-up (page faults, caches)
+    work.prepare();
+    voxels = work.run();  // warm-up (page faults, caches)
     for (int i = 0; i < repeats; ++i) {
+      work.prepare();
       const auto t0 = Clock::now();
-      voxels = work();
+      voxels = work.run();
       times.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     }
     std::sort(times.begin(), times.end());
@@ -78,18 +87,23 @@ Result in_child(const std::function<std::size_t()>& work, int repeats, double ti
   return r;
 }
 
-std::size_t compute(const Model& model, NormalMethod method, double radius, unsigned threads) {
+// Recomputes every section of a fresh copy of `model`; the copy is made before the clock starts
+// (for the 10^6 sphere it is 0.5 GB, about a second of page faults here, and not computing).
+Case compute(const Model& model, NormalMethod method, double radius, unsigned threads) {
   NormalOptions options;
   options.method = method;
   options.radius = radius;
   options.threads = threads;
-  Model copy = model;
-  std::size_t surface = 0;
-  for (Section& s : copy.sections) {
-    const NormalTable* table = NormalTable::for_type(s.normal_type);
-    surface += recompute_section_normals(s, table ? *table : NormalTable::red_alert_2(), options, false).surface_voxels;
-  }
-  return surface;
+  auto copy = std::make_shared<Model>();
+  return {[copy, &model] { *copy = model; },
+          [copy, options] {
+            std::size_t surface = 0;
+            for (Section& s : copy->sections) {
+              const NormalTable* table = NormalTable::for_type(s.normal_type);
+              surface += recompute_section_normals(s, table ? *table : NormalTable::red_alert_2(), options, false).surface_voxels;
+            }
+            return surface;
+          }};
 }
 
 double run_command_ms(const std::string& command) {
@@ -117,15 +131,24 @@ int main(int argc, char** argv) {
   using namespace voxnorm::bench;
   std::string out_path, cli = "build/apps/voxnorm/voxnorm";
   bool quick = false;
+  std::string only;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--out") && i + 1 < argc) out_path = argv[++i];
     else if (!std::strcmp(argv[i], "--cli") && i + 1 < argc) cli = argv[++i];
     else if (!std::strcmp(argv[i], "--quick")) quick = true;
+    else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) only = argv[++i];
     else {
-      std::fprintf(stderr, "usage: bench_table [--out FILE.md] [--cli PATH] [--quick]\n");
+      std::fprintf(stderr, "usage: bench_table [--out FILE.md] [--cli PATH] [--quick] [--only TEXT]\n");
       return 1;
     }
   }
+  if (!only.empty() && !out_path.empty()) {
+    std::fprintf(stderr, "bench_table: --only runs part of the table; it does not write --out\n");
+    return 1;
+  }
+  auto wanted = [&](const std::string& model, const std::string& method) {
+    return only.empty() || (model + " " + method).find(only) != std::string::npos;
+  };
   const int repeats = quick ? 3 : 7;
   const double timeout = quick ? 10 : 60;
   std::ostringstream md;
@@ -168,19 +191,20 @@ int main(int argc, char** argv) {
     models.push_back(stem);
     for (NormalMethod m : all_normal_methods())
       for (unsigned threads : {1u, 2u})
-        report({stem, normal_method_name(m), 3.54, threads,
-                in_child([&] { return compute(*model, m, 3.54, threads); }, repeats, timeout)});
+        if (wanted(stem, normal_method_name(m)))
+          report({stem, normal_method_name(m), 3.54, threads, in_child(compute(*model, m, 3.54, threads), repeats, timeout)});
     for (NormalMethod m : {NormalMethod::best, NormalMethod::tangent})
       for (double r : radii) {
-        if (r == 3.54) continue;
-        report({stem, normal_method_name(m), r, 2, in_child([&] { return compute(*model, m, r, 2); }, quick ? 1 : 3, timeout)});
+        if (r == 3.54 || !wanted(stem, normal_method_name(m))) continue;
+        report({stem, normal_method_name(m), r, 2, in_child(compute(*model, m, r, 2), quick ? 1 : 3, timeout)});
       }
   }
   for (double surface : {1e3, 1e4, 1e5, 1e6}) {
-    const Model sphere = sphere_model(surface);
     const std::string name = "sphere " + fmt("%.0e", surface);
+    if (!wanted(name, "default")) continue;
+    const Model sphere = sphere_model(surface);
     for (unsigned threads : {1u, 2u})
-      report({name, "default", 3.54, threads, in_child([&] { return compute(sphere, NormalMethod::best, 3.54, threads); }, quick ? 1 : 3, timeout)});
+      report({name, "default", 3.54, threads, in_child(compute(sphere, NormalMethod::best, 3.54, threads), quick ? 1 : 3, timeout)});
   }
 
   // The target ratios, from the rows above and from whole-process runs.
@@ -209,7 +233,7 @@ int main(int argc, char** argv) {
   // Whole-process ratios through the CLI, pairs interleaved.
   const auto dir = shared_vxl_dir();
   std::error_code ec;
-  if (!models.empty() && std::filesystem::exists(cli, ec)) {
+  if (only.empty() && !models.empty() && std::filesystem::exists(cli, ec)) {
     const std::string tmp = "/tmp/voxnorm-bench-" + std::to_string(getpid());
     std::filesystem::create_directories(tmp);
     const std::string model = (dir / (models[0] + ".vxl")).string();

@@ -16,13 +16,18 @@ void run_case(benchmark::State& state, const Model& model, NormalMethod method, 
   options.threads = threads;
   std::size_t surface = 0;
   for (auto _ : state) {
+    state.PauseTiming();  // the copy (0.5 GB for the largest sphere) is not computing
     Model copy = model;
+    state.ResumeTiming();
     surface = 0;
     for (Section& s : copy.sections) {
       const NormalTable* table = NormalTable::for_type(s.normal_type);
       surface += recompute_section_normals(s, table ? *table : NormalTable::red_alert_2(), options, false).surface_voxels;
     }
     benchmark::DoNotOptimize(copy);
+    state.PauseTiming();
+    copy = Model{};
+    state.ResumeTiming();
   }
   state.counters["surface_voxels"] = static_cast<double>(surface);
   state.counters["voxels_per_second"] =

@@ -36,6 +36,8 @@ class Surface {
   bool outside_cell(int x, int y, int z) const { return (label(x, y, z) & 3) == outside; }
   bool in_shell(int x, int y, int z) const { return (label(x, y, z) & shell_flag) != 0; }
   std::uint8_t label(int x, int y, int z) const { return labels_[index(x, y, z)]; }
+  // The labels of row (y, z): element x is label(x, y, z), for x from −1 to nx.
+  const std::uint8_t* label_row(int y, int z) const { return labels_.get() + index(0, y, z); }
   // The voxels that receive normals, x fastest then y then z.
   const std::vector<std::array<int, 3>>& shell() const { return shell_; }
   std::size_t cavity_cells() const { return cavity_cells_; }

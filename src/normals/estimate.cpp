@@ -210,24 +210,30 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
     std::size_t voxels = 0;
   };
   std::vector<Part> parts(static_cast<std::size_t>(nz));  // indexed by the block's first slice
-  const std::uint8_t* const occupancy = grid.occupancy().data();
   const Voxel* const voxels = grid.voxels().data();
   const std::size_t slice = std::max<std::size_t>(1, static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
   detail::parallel_for(static_cast<std::size_t>(nz), options.threads, std::max<std::size_t>(1, (1 << 16) / slice),
                        [&](std::size_t begin, std::size_t end) {
     if (begin >= end) return;
     Part& part = parts[begin];
+    // Usually the targets are the block's shell voxels (the shell is in z order).
+    const auto& shell = surface.shell();
+    auto first_at = [&](std::size_t z) {
+      return std::lower_bound(shell.begin(), shell.end(), static_cast<int>(z), [](const auto& p, int v) { return p[2] < v; });
+    };
+    part.targets.reserve(static_cast<std::size_t>(first_at(end) - first_at(begin)));
     for (std::size_t zz = begin; zz < end; ++zz)
       for (int y = 0; y < ny; ++y) {
         const int z = static_cast<int>(zz);
-        const std::size_t row = static_cast<std::size_t>(nx) * (static_cast<std::size_t>(y) + static_cast<std::size_t>(ny) * zz);
+        const std::uint8_t* const labels = surface.label_row(y, z);
+        const Voxel* const row = voxels + static_cast<std::size_t>(nx) * (static_cast<std::size_t>(y) + static_cast<std::size_t>(ny) * zz);
         for (int x = 0; x < nx; ++x) {
-          if (!occupancy[row + static_cast<std::size_t>(x)]) continue;
+          const std::uint8_t label = labels[x];
+          if ((label & 3) != Surface::solid) continue;
           ++part.voxels;
-          const std::uint8_t index = voxels[row + static_cast<std::size_t>(x)].normal;
+          const std::uint8_t index = row[x].normal;
           const bool has = has_direction[index];
-          const bool missing = !has || index == 0;
-          if (surface.in_shell(x, y, z) ? (!only_missing || missing) : !has) {
+          if ((label & Surface::shell_flag) ? (!only_missing || !has || index == 0) : !has) {
             part.targets.push_back({x, y, z});
           } else if (table_changes) {
             part.keep.push_back({x, y, z});
@@ -238,13 +244,18 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
   std::size_t target_count = 0, keep_count = 0;
   for (const Part& p : parts) target_count += p.targets.size(), keep_count += p.keep.size(), stats.voxels += p.voxels;
   std::vector<std::array<int, 3>> targets, keep;
-  targets.reserve(target_count);
-  detail::advise_huge_pages(targets.data(), target_count * sizeof(targets[0]));
-  keep.reserve(keep_count);
-  for (Part& p : parts) {
-    targets.insert(targets.end(), p.targets.begin(), p.targets.end());
-    keep.insert(keep.end(), p.keep.begin(), p.keep.end());
-    p = Part{};
+  if (!parts.empty() && parts[0].targets.size() == target_count && parts[0].keep.size() == keep_count) {
+    targets = std::move(parts[0].targets);  // one block
+    keep = std::move(parts[0].keep);
+  } else {
+    targets.reserve(target_count);
+    detail::advise_huge_pages(targets.data(), target_count * sizeof(targets[0]));
+    keep.reserve(keep_count);
+    for (Part& p : parts) {
+      targets.insert(targets.end(), p.targets.begin(), p.targets.end());
+      keep.insert(keep.end(), p.keep.begin(), p.keep.end());
+      p = Part{};
+    }
   }
 
   // Estimation and snapping in one pass; every voxel is written by one thread only, and the

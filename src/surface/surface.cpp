@@ -144,7 +144,7 @@ void outside_in_any(const std::uint8_t* __restrict a, const std::uint8_t* __rest
 }
 
 // One row of labels from one row of occupancy (n cells); returns the solid count.
-std::uint32_t label_row(const std::uint8_t* __restrict in, std::size_t n, std::uint8_t* __restrict row) {
+std::uint32_t labels_from_occupancy(const std::uint8_t* __restrict in, std::size_t n, std::uint8_t* __restrict row) {
   std::uint32_t solids = 0;
   for (std::size_t x = 0; x < n; ++x) {
     row[x] = in[x] != 0 ? solid : cavity;
@@ -222,7 +222,7 @@ Surface::Surface(const VoxelGrid& grid, ShellPolicy policy, unsigned threads)
         }
         const std::size_t last = last_nonzero_end(in, nx);
         std::memset(row, outside, first + 1);
-        info.solids = label_row(in + first, last - first, row + 1 + first);
+        info.solids = labels_from_occupancy(in + first, last - first, row + 1 + first);
         std::memset(row + 1 + last, outside, px - 1 - last);
         info.gaps = static_cast<std::uint32_t>(last - first) - info.solids;
         info.begin = static_cast<std::uint32_t>(first + 1);

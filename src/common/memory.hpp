@@ -47,9 +47,10 @@ LargeArray<T> allocate_large(std::size_t count) {
   if (count > SIZE_MAX / sizeof(T) - huge_page_bytes) throw std::bad_alloc();
   const std::size_t bytes = count * sizeof(T);
   const std::size_t align = bytes >= huge_page_bytes ? huge_page_bytes : 64;
-  void* p = std::aligned_alloc(align, (std::max<std::size_t>(bytes, 1) + align - 1) / align * align);
+  const std::size_t rounded = (std::max<std::size_t>(bytes, 1) + align - 1) / align * align;
+  void* p = std::aligned_alloc(align, rounded);
   if (!p) throw std::bad_alloc();
-  if (align == huge_page_bytes) advise_huge_pages(p, bytes);
+  if (align == huge_page_bytes) advise_huge_pages(p, rounded);  // the last page too
   return LargeArray<T>(static_cast<T*>(p));
 }
 

@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <span>
 
+#include "common/memory.hpp"
 #include "estimators.hpp"
 
 namespace voxnorm::detail {
@@ -234,7 +235,7 @@ class DefaultEstimator : public Estimator {
   void build_rows(unsigned threads) {
     const int nx = surface_.nx(), ny = surface_.ny(), nz = surface_.nz();
     const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz;
-    rows_.assign(3 * cells, 0.0f);
+    rows_ = allocate_large<float>(3 * cells);  // uninitialised: every row is written below, on all threads
     parallel_for(static_cast<std::size_t>(ny) * nz, threads, 64, [&](std::size_t begin, std::size_t end) {
       LineSmoother smoother(nx, reach_, boxes_, weights_);
       std::vector<double> line(static_cast<std::size_t>(nx)), out[3];
@@ -243,12 +244,15 @@ class DefaultEstimator : public Estimator {
         const int y = static_cast<int>(r % ny), z = static_cast<int>(r / ny);
         bool any = false;
         for (int x = 0; x < nx; ++x) any |= (line[x] = surface_.inside(x, y, z) ? 1.0 : 0.0) != 0;
-        if (!any) continue;
+        float* row = rows_.get() + 3 * index(0, y, z);
+        if (!any) {
+          std::fill(row, row + 3 * static_cast<std::size_t>(nx), 0.0f);
+          continue;
+        }
         for (int k = 0; k < 3; ++k) {
           std::fill(out[k].begin(), out[k].end(), 0.0);
           smoother.smooth(line.data(), 1, k, out[k].data(), 1);
         }
-        float* row = rows_.data() + 3 * index(0, y, z);
         for (int x = 0; x < nx; ++x) {  // absolute powers of p → powers of d = p − x
           row[3 * x + 0] = static_cast<float>(out[0][x]);
           row[3 * x + 1] = static_cast<float>(out[1][x] - x * out[0][x]);
@@ -262,7 +266,7 @@ class DefaultEstimator : public Estimator {
     LocalMoments m;
     for (int dz = std::max(-reach_, -z); dz <= std::min(reach_, surface_.nz() - 1 - z); ++dz) {
       for (int dy = std::max(-reach_, -y); dy <= std::min(reach_, surface_.ny() - 1 - y); ++dy) {
-        const float* cell = rows_.data() + 3 * index(x, y + dy, z + dz);
+        const float* cell = rows_.get() + 3 * index(x, y + dy, z + dz);
         const double s0 = cell[0], s1 = cell[1], s2 = cell[2];
         if (s0 == 0) continue;
         m.add_row(weight(dy) * weight(dz), dy, dz, s0, s1, s2);
@@ -361,7 +365,7 @@ class DefaultEstimator : public Estimator {
   Summation strategy_ = Summation::direct;
   std::vector<int> slot_;  // per cell: its index among the targets, or −1
   std::vector<std::array<double, 10>> target_fields_;
-  std::vector<float> rows_;
+  LargeArray<float> rows_;
 };
 
 }  // namespace

@@ -36,21 +36,25 @@ struct FreeDeleter {
   void operator()(void* p) const noexcept { std::free(p); }
 };
 
-// An uninitialised array of trivial T (free()d): 2 MiB-aligned and advised for huge pages from
-// 2 MiB on, 64-byte aligned below.
+// An uninitialised array of trivial T (free()d): from 2 MiB on, 2 MiB-aligned and advised for
+// huge pages; below, plain malloc memory.
 template <typename T>
 using LargeArray = std::unique_ptr<T[], FreeDeleter>;
 
 template <typename T>
 LargeArray<T> allocate_large(std::size_t count) {
   static_assert(std::is_trivially_copyable_v<T> && std::is_trivially_destructible_v<T>);
-  if (count > SIZE_MAX / sizeof(T) - huge_page_bytes) throw std::bad_alloc();
+  if (count > (SIZE_MAX - huge_page_bytes) / sizeof(T)) throw std::bad_alloc();
   const std::size_t bytes = count * sizeof(T);
-  const std::size_t align = bytes >= huge_page_bytes ? huge_page_bytes : 64;
-  const std::size_t rounded = (std::max<std::size_t>(bytes, 1) + align - 1) / align * align;
-  void* p = std::aligned_alloc(align, rounded);
+  void* p = nullptr;
+  if (bytes >= huge_page_bytes) {
+    const std::size_t rounded = (bytes + huge_page_bytes - 1) / huge_page_bytes * huge_page_bytes;
+    p = std::aligned_alloc(huge_page_bytes, rounded);
+    if (p) advise_huge_pages(p, rounded);  // the last page too
+  } else {
+    p = std::malloc(std::max<std::size_t>(bytes, 1));
+  }
   if (!p) throw std::bad_alloc();
-  if (align == huge_page_bytes) advise_huge_pages(p, rounded);  // the last page too
   return LargeArray<T>(static_cast<T*>(p));
 }
 

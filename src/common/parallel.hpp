@@ -112,23 +112,29 @@ class ThreadPool {
 };
 
 // Runs fn(begin, end) over [0, count) on up to `threads` threads (0 = all cores), at least
-// `min_per_thread` items per thread. The range is cut into contiguous chunks, several per thread,
-// that the threads take in turn as they finish (the calling thread works too), so a thread that
-// the machine slows down holds the others up by one chunk at most. fn may thus be called several
-// times on one thread; how the range is cut and which thread does which chunk must never change
-// a result.
+// `min_per_thread` items per thread. The range is cut into contiguous chunks that the threads
+// take in turn as they finish (the calling thread works too), each a share of what is left
+// (large first, down to 1/32 of a thread's share at the end), so a thread that the machine
+// slows down holds the others up by a small chunk at most. fn may thus be called several times
+// on one thread; how the range is cut and which thread does which chunk must never change a
+// result.
 template <typename Fn>
 void parallel_for(std::size_t count, unsigned threads, std::size_t min_per_thread, Fn fn) {
   if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
   threads = static_cast<unsigned>(
       std::min<std::size_t>(threads, std::max<std::size_t>(1, count / std::max<std::size_t>(1, min_per_thread))));
   if (threads <= 1) return fn(std::size_t{0}, count);
-  constexpr std::size_t chunks_per_thread = 8;
-  const std::size_t chunk = std::max<std::size_t>(1, (count + threads * chunks_per_thread - 1) / (threads * chunks_per_thread));
+  const std::size_t smallest = std::max<std::size_t>(1, count / (std::size_t{32} * threads));
   std::atomic<std::size_t> next{0};
   auto work = [&] {
-    for (std::size_t begin; (begin = next.fetch_add(chunk, std::memory_order_relaxed)) < count;)
-      fn(begin, std::min(count, begin + chunk));
+    for (std::size_t begin = next.load(std::memory_order_relaxed);;) {
+      if (begin >= count) return;
+      const std::size_t size = std::max(smallest, (count - begin) / (std::size_t{2} * threads));
+      if (next.compare_exchange_weak(begin, begin + size, std::memory_order_relaxed)) {
+        fn(begin, std::min(count, begin + size));
+        begin = next.load(std::memory_order_relaxed);
+      }
+    }
   };
   const unsigned helpers = threads - 1;
   if (helpers <= ThreadPool::max_helpers &&

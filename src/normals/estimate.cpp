@@ -212,7 +212,7 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
   std::vector<Part> parts(static_cast<std::size_t>(nz));  // indexed by the block's first slice
   const Voxel* const voxels = grid.voxels().data();
   const std::size_t slice = std::max<std::size_t>(1, static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
-  detail::parallel_for(static_cast<std::size_t>(nz), options.threads, std::max<std::size_t>(1, (1 << 16) / slice),
+  detail::parallel_for(static_cast<std::size_t>(nz), options.threads, std::max<std::size_t>(1, (1 << 18) / slice),
                        [&](std::size_t begin, std::size_t end) {
     if (begin >= end) return;
     Part& part = parts[begin];

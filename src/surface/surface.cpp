@@ -200,9 +200,10 @@ Surface::Surface(const VoxelGrid& grid, ShellPolicy policy, unsigned threads)
     std::uint32_t begin = 0, end = 0;  // padded x of the first solid voxel and past the last
   };
   std::vector<RowInfo> rows(ny * static_cast<std::size_t>(nz_));
-  // Passes this cheap split only from some 10⁵ cells per thread (less is quicker on one).
+  // Passes this cheap split only from some 2·10⁵ cells per thread: below, waking a thread and
+  // moving the rows between caches cost more than they save.
   auto slices_per_thread = [&](std::size_t cells_per_thread) { return std::max<std::size_t>(1, cells_per_thread / slice_); };
-  detail::parallel_for(pz, threads, slices_per_thread(1 << 17), [&](std::size_t begin, std::size_t end) {
+  detail::parallel_for(pz, threads, slices_per_thread(1 << 18), [&](std::size_t begin, std::size_t end) {
     for (std::size_t z = begin; z < end; ++z) {
       std::uint8_t* const slice = cells + z * slice_;
       if (z == 0 || z + 1 == pz) {
@@ -235,7 +236,7 @@ Surface::Surface(const VoxelGrid& grid, ShellPolicy policy, unsigned threads)
   // voxels) seed the fill, found on all threads; the fill takes the outside through the gaps.
   // What it does not reach is enclosed cavity.
   std::vector<std::vector<Seed>> seed_parts(static_cast<std::size_t>(nz_));  // by first slice of a block
-  detail::parallel_for(static_cast<std::size_t>(nz_), threads, slices_per_thread(1 << 17), [&](std::size_t begin, std::size_t end) {
+  detail::parallel_for(static_cast<std::size_t>(nz_), threads, slices_per_thread(1 << 18), [&](std::size_t begin, std::size_t end) {
     if (begin >= end) return;
     std::vector<Seed>& seeds = seed_parts[begin];
     for (std::size_t z = begin + 1; z < end + 1; ++z)
@@ -271,7 +272,7 @@ Surface::Surface(const VoxelGrid& grid, ShellPolicy policy, unsigned threads)
   };
   std::vector<Part> parts(static_cast<std::size_t>(nz_));  // by first slice of a block
   std::vector<std::uint32_t> row_shell(ny * static_cast<std::size_t>(nz_), 0);
-  detail::parallel_for(static_cast<std::size_t>(nz_), threads, slices_per_thread(1 << 15), [&](std::size_t begin, std::size_t end) {
+  detail::parallel_for(static_cast<std::size_t>(nz_), threads, slices_per_thread(1 << 18), [&](std::size_t begin, std::size_t end) {
     if (begin >= end) return;
     Part& part = parts[begin];
     part.end = end;

@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <span>
 
+#include "common/memory.hpp"
 #include "estimators.hpp"
 
 namespace voxnorm::detail {
@@ -246,8 +247,7 @@ class MomentScale {
   void build_rows(unsigned threads) {
     const int nx = surface_.nx(), ny = surface_.ny(), nz = surface_.nz();
     const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz;
-    // Not zeroed up front: every row is written below (empty rows with zeros), on the threads.
-    rows_ = std::make_unique_for_overwrite<float[]>(3 * cells);
+    rows_ = allocate_large<float>(3 * cells);  // uninitialised: every row is written below, on all threads
     parallel_for(static_cast<std::size_t>(ny) * nz, threads, 64, [&](std::size_t begin, std::size_t end) {
       LineSmoother smoother(nx, reach_, boxes_, weights_);
       std::vector<double> line(static_cast<std::size_t>(nx)), out[3];
@@ -258,7 +258,7 @@ class MomentScale {
         for (int x = 0; x < nx; ++x) any |= (line[x] = surface_.inside(x, y, z) ? 1.0 : 0.0) != 0;
         float* row = rows_.get() + 3 * index(0, y, z);
         if (!any) {
-          std::fill(row, row + 3 * nx, 0.0f);
+          std::fill(row, row + 3 * static_cast<std::size_t>(nx), 0.0f);
           continue;
         }
         for (int k = 0; k < 3; ++k) {
@@ -392,7 +392,7 @@ class MomentScale {
   Summation strategy_ = Summation::direct;
   std::vector<int> slot_;  // per cell: its index among the targets, or −1
   std::vector<std::array<double, 10>> target_fields_;
-  std::unique_ptr<float[]> rows_;  // 3 per cell (rows summation)
+  LargeArray<float> rows_;  // 3 per cell (rows summation)
 };
 
 }  // namespace

@@ -1,6 +1,8 @@
 // The TS and RA2 tables in the source against ../shared/data/normals, and snapping.
 #include <cmath>
 #include <fstream>
+#include <limits>
+#include <random>
 
 #include "test_support.hpp"
 #include "voxnorm/normal_table.hpp"
@@ -73,6 +75,49 @@ TEST(NormalTable, NearestIsTheLargestDotProduct) {
     const Vec3& g = ra2.entries()[got];
     const double best = g[0] * d[0] + g[1] * d[1] + g[2] * d[2];
     for (const Vec3& e : ra2.entries()) EXPECT_LE(e[0] * d[0] + e[1] * d[1] + e[2] * d[2], best + 1e-15);
+  }
+}
+
+TEST(NormalTable, NearestEqualsTheFullScanEverywhere) {
+  // nearest() compares only the entries a cube-map cell can need; it must pick exactly what the
+  // full scan picks: random directions of any length, cell and face boundaries, cube corners,
+  // the entries and the midpoints between them (ties), and what takes the full scan.
+  std::mt19937_64 random(7);
+  std::normal_distribution<double> gauss;
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  std::vector<Vec3> directions;
+  for (int i = 0; i < 400000; ++i) {
+    const double scale = std::pow(10.0, uniform(random) * 6);
+    directions.push_back({gauss(random) * scale, gauss(random) * scale, gauss(random) * scale});
+  }
+  for (int i = 0; i < 100000; ++i) {  // on the cells' edges (s, t = −1 + k/4) and the faces' edges
+    const double edge = -1 + static_cast<int>(random() % 9) / 4.0;
+    Vec3 v{uniform(random), uniform(random), uniform(random)};
+    v[random() % 3] = (random() % 2 ? 1 : -1) * std::max({std::abs(v[0]), std::abs(v[1]), std::abs(v[2])});
+    v[random() % 3] = edge * std::max({std::abs(v[0]), std::abs(v[1]), std::abs(v[2])});
+    directions.push_back(v);
+    directions.push_back({v[0] + 1e-17, v[1], v[2] - 1e-17});
+  }
+  for (double x : {-1.0, 0.0, 1.0})
+    for (double y : {-1.0, 0.0, 1.0})
+      for (double z : {-1.0, 0.0, 1.0}) directions.push_back({x, y, z});
+  for (const NormalTable* t : {&NormalTable::tiberian_sun(), &NormalTable::red_alert_2()})
+    for (const Vec3& a : t->entries()) {
+      directions.push_back(a);
+      directions.push_back({-a[0], -a[1], -a[2]});
+      for (const Vec3& b : t->entries()) directions.push_back({a[0] + b[0], a[1] + b[1], a[2] + b[2]});
+    }
+  const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
+  for (const Vec3& v : std::vector<Vec3>{{1e-200, 0, 0}, {0, -1e-300, 1e-310}, {1e200, 1e199, -1e201}, {inf, 0, 0},
+                                         {nan, 1, 0}, {1, nan, nan}, {-inf, inf, 1}})
+    directions.push_back(v);
+  for (const NormalTable* t : {&NormalTable::tiberian_sun(), &NormalTable::red_alert_2()}) {
+    std::size_t wrong = 0;
+    for (const Vec3& d : directions)
+      if (t->nearest(d) != t->nearest_by_full_scan(d) && ++wrong <= 5)
+        ADD_FAILURE() << t->name() << " (" << d[0] << ", " << d[1] << ", " << d[2] << "): " << int(t->nearest(d)) << " vs "
+                      << int(t->nearest_by_full_scan(d));
+    EXPECT_EQ(wrong, 0u) << t->name() << " of " << directions.size();
   }
 }
 

@@ -32,6 +32,8 @@ class NormalTable {
   // The entry closest to `direction` (largest dot product; ties go to the lowest index, so RA2
   // 240..243 always snap to 240). `direction` need not be unit length; zero gives index 0.
   std::uint8_t nearest(const Vec3& direction) const;
+  // The same by comparing every entry (nearest() compares only the entries that can win).
+  std::uint8_t nearest_by_full_scan(const Vec3& direction) const;
 
  private:
   NormalTable(std::uint8_t type, const char* name, std::span<const Vec3> entries, int alias_index,

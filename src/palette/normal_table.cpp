@@ -2,6 +2,10 @@
 // against ../shared/data/normals/ by tests) and nearest-entry snapping.
 #include "voxnorm/normal_table.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
 namespace voxnorm {
 namespace {
 
@@ -296,6 +300,120 @@ constexpr std::array<Vec3, 244> ra2_entries{{
 
 double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
+// The entry with the largest dot product among entries[candidates] (candidates in index order;
+// strict comparison: ties keep the lowest index).
+template <typename Candidates>
+std::size_t largest_dot(std::span<const Vec3> entries, const Vec3& direction, Candidates candidates) {
+  std::size_t best = 0;
+  double best_dot = 0;
+  bool first = true;
+  for (const std::size_t i : candidates) {
+    const double d = dot(entries[i], direction);
+    if (first || d > best_dot) {
+      best_dot = d;
+      best = i;
+      first = false;
+    }
+  }
+  return best;
+}
+
+// A cube-map index of the unit sphere for nearest(): directions fall into 6 × N × N cells (by
+// the component of largest magnitude, then the two others divided by it), and each cell lists,
+// in index order, every entry that can have the largest dot product with some direction of the
+// cell. The bound: the cell lies in a cone (axis c, half-angle θ, widened by 1e-6 rad), over
+// which an entry at angle α from c has a dot product between |e|·cos(α + θ) and
+// |e|·cos(max(0, α − θ)); an entry is listed when its upper bound reaches the largest lower
+// bound less 1e-9. The margins are far above rounding, so the listed entries include whichever
+// the full scan picks, and comparing only them (same products, same tie rule) gives the same
+// index. Directions the index is not for (zero, not finite, tiny or huge) take the full scan.
+class CellIndex {
+ public:
+  static constexpr int n = 8;  // cells per face edge
+
+  explicit CellIndex(std::span<const Vec3> entries) : lengths_(entries.size()), upper_(entries.size()), units_(entries.size()) {
+    for (std::size_t e = 0; e < entries.size(); ++e) {
+      lengths_[e] = std::sqrt(dot(entries[e], entries[e]));
+      units_[e] = {entries[e][0] / lengths_[e], entries[e][1] / lengths_[e], entries[e][2] / lengths_[e]};
+    }
+    start_.reserve(6 * n * n + 1);
+    start_.push_back(0);
+    for (int face = 0; face < 6; ++face)
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) add_cell(entries.size(), face, i, j);
+    lengths_ = {};
+    upper_ = {};
+    units_ = {};
+  }
+
+  // The cell's entries, or an empty span when the direction needs the full scan.
+  std::span<const std::uint8_t> candidates(const Vec3& d) const {
+    if (!std::isfinite(d[0]) || !std::isfinite(d[1]) || !std::isfinite(d[2])) return {};
+    const double ax = std::abs(d[0]), ay = std::abs(d[1]), az = std::abs(d[2]);
+    const int axis = ax >= ay && ax >= az ? 0 : ay >= az ? 1 : 2;
+    const double m = std::abs(d[axis]);
+    if (!(m >= 1e-150 && m <= 1e150)) return {};  // zero, or so far from length 1 that products lose digits
+    const int face = 2 * axis + (d[axis] < 0 ? 1 : 0);
+    const int cell = (face * n + coordinate(d[(axis + 2) % 3] / m)) * n + coordinate(d[(axis + 1) % 3] / m);
+    const std::size_t begin = start_[static_cast<std::size_t>(cell)], end = start_[static_cast<std::size_t>(cell) + 1];
+    return {entries_.data() + begin, end - begin};
+  }
+
+ private:
+  // Cell coordinate of s in [−1, 1] (what rounding puts outside is clamped).
+  static int coordinate(double s) {
+    const int k = static_cast<int>(std::floor((s + 1) * 0.5 * n));
+    return std::clamp(k, 0, n - 1);
+  }
+
+  // The unit direction of face coordinates (s, t): ±1 along the face's axis.
+  static Vec3 on_face(int face, double s, double t) {
+    const int axis = face / 2;
+    Vec3 v{};
+    v[static_cast<std::size_t>(axis)] = face % 2 ? -1.0 : 1.0;
+    v[static_cast<std::size_t>((axis + 1) % 3)] = s;
+    v[static_cast<std::size_t>((axis + 2) % 3)] = t;
+    const double length = std::sqrt(dot(v, v));
+    return {v[0] / length, v[1] / length, v[2] / length};
+  }
+
+  void add_cell(std::size_t count, int face, int i, int j) {
+    const double s0 = -1 + 2.0 * i / n, s1 = -1 + 2.0 * (i + 1) / n, t0 = -1 + 2.0 * j / n, t1 = -1 + 2.0 * (j + 1) / n;
+    const Vec3 axis = on_face(face, (s0 + s1) / 2, (t0 + t1) / 2);
+    double half_angle = 0;
+    for (double s : {s0, s1})
+      for (double t : {t0, t1})
+        half_angle = std::max(half_angle, std::acos(std::clamp(dot(axis, on_face(face, s, t)), -1.0, 1.0)));
+    half_angle += 1e-6;
+    const double cos_t = std::cos(half_angle), sin_t = std::sin(half_angle);
+    double threshold = -1e300;
+    for (std::size_t e = 0; e < count; ++e) {
+      const double length = lengths_[e];
+      const double cos_a = std::clamp(dot(units_[e], axis), -1.0, 1.0), sin_a = std::sqrt(1 - cos_a * cos_a);
+      upper_[e] = length * (cos_a >= cos_t ? 1.0 : cos_a * cos_t + sin_a * sin_t);
+      threshold = std::max(threshold, length * (cos_a <= -cos_t ? -1.0 : cos_a * cos_t - sin_a * sin_t));
+    }
+    for (std::size_t e = 0; e < count; ++e)
+      if (upper_[e] >= threshold - 1e-9) entries_.push_back(static_cast<std::uint8_t>(e));
+    start_.push_back(static_cast<std::uint32_t>(entries_.size()));
+  }
+
+  std::vector<double> lengths_, upper_;  // while building: |e|, upper bounds in the cell
+  std::vector<Vec3> units_;              // while building: e / |e|
+  std::vector<std::uint32_t> start_;     // 6·n·n + 1 offsets into entries_
+  std::vector<std::uint8_t> entries_;
+};
+
+// Built on first use, once per process (about 1 ms for RA2).
+const CellIndex& cell_index(std::span<const Vec3> entries) {
+  if (entries.data() == ts_entries.data()) {
+    static const CellIndex ts(ts_entries);
+    return ts;
+  }
+  static const CellIndex ra2(ra2_entries);
+  return ra2;
+}
+
 }  // namespace
 
 const NormalTable& NormalTable::tiberian_sun() {
@@ -321,16 +439,26 @@ std::optional<Vec3> NormalTable::direction(std::uint8_t index) const {
 }
 
 std::uint8_t NormalTable::nearest(const Vec3& direction) const {
-  std::size_t best = 0;
-  double best_dot = dot(entries_[0], direction);
-  for (std::size_t i = 1; i < entries_.size(); ++i) {
-    const double d = dot(entries_[i], direction);
-    if (d > best_dot) {  // strict: ties keep the lowest index
-      best_dot = d;
-      best = i;
-    }
+  if (entries_.size() > 64) {  // below, comparing all is as quick (TS: 36 entries)
+    const std::span<const std::uint8_t> candidates = cell_index(entries_).candidates(direction);
+    if (!candidates.empty()) return static_cast<std::uint8_t>(largest_dot(entries_, direction, candidates));
   }
-  return static_cast<std::uint8_t>(best);
+  return nearest_by_full_scan(direction);
+}
+
+std::uint8_t NormalTable::nearest_by_full_scan(const Vec3& direction) const {
+  struct All {
+    std::size_t count;
+    struct It {
+      std::size_t i;
+      std::size_t operator*() const { return i; }
+      It& operator++() { return ++i, *this; }
+      bool operator!=(const It& o) const { return i != o.i; }
+    };
+    It begin() const { return {0}; }
+    It end() const { return {count}; }
+  };
+  return static_cast<std::uint8_t>(largest_dot(entries_, direction, All{entries_.size()}));
 }
 
 }  // namespace voxnorm

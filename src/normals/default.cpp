@@ -297,8 +297,8 @@ class DefaultEstimator : public Estimator {
 
     // (source A index, power of y) for the six B fields.
     static constexpr int b_jobs[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 0}, {1, 1}, {2, 0}};
-    std::array<std::vector<double>, 6> b_fields;
-    for (auto& f : b_fields) f.resize(cells);
+    std::array<LargeArray<double>, 6> b_fields;  // uninitialised: the y pass writes every cell
+    for (auto& f : b_fields) f = allocate_large<double>(cells);
     parallel_for(static_cast<std::size_t>(nz), threads, 1, [&](std::size_t begin, std::size_t end) {
       LineSmoother along_x(nx, reach_, boxes_, weights_), along_y(ny, reach_, boxes_, weights_);
       std::vector<double> occupancy(slice), a_fields[3];
@@ -310,7 +310,7 @@ class DefaultEstimator : public Estimator {
           for (int k = 0; k < 3; ++k) along_x.smooth(occupancy.data() + y * nx, 1, k, a_fields[k].data() + y * nx, 1);
         for (int x = 0; x < nx; ++x)
           for (int j = 0; j < 6; ++j)
-            along_y.smooth(a_fields[b_jobs[j][0]].data() + x, nx, b_jobs[j][1], b_fields[j].data() + z * slice + x, nx);
+            along_y.smooth(a_fields[b_jobs[j][0]].data() + x, nx, b_jobs[j][1], b_fields[j].get() + z * slice + x, nx);
       }
     });
     // (source B index, power of z) for the ten fields, in from_fields order:
@@ -324,7 +324,7 @@ class DefaultEstimator : public Estimator {
         for (int z = 0; z < nz && !wanted; ++z) wanted = slot_[c + z * slice] >= 0;
         if (!wanted) continue;
         for (int j = 0; j < 10; ++j) {
-          along_z.smooth(b_fields[z_jobs[j][0]].data() + c, slice, z_jobs[j][1], column.data(), 1);
+          along_z.smooth(b_fields[z_jobs[j][0]].get() + c, slice, z_jobs[j][1], column.data(), 1);
           for (int z = 0; z < nz; ++z)
             if (const int t = slot_[c + z * slice]; t >= 0) target_fields_[static_cast<std::size_t>(t)][j] = column[z];
         }

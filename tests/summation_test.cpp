@@ -24,11 +24,12 @@ double relative_difference(const std::vector<std::array<double, 10>>& a, const s
   return worst;
 }
 
-// Every scale `default` uses at this radius (σ = r/2 and 0.7, 0.5 of it), each summed the three ways.
+// Every scale `default` uses at this radius (σ = r/2, and 0.7, 0.5 of min(r, 3.54)/2), each summed
+// the three ways.
 void expect_same(const VoxelGrid& grid, double radius) {
   const Surface surface(grid, ShellPolicy::shell26);
   for (double ratio : {0.5, 0.7, 1.0}) {
-    const double sigma = radius / 2 * ratio;
+    const double sigma = ratio == 1.0 ? radius / 2 : ratio * std::min(radius, 3.54) / 2;
     const auto a = detail::default_scale_moments(surface, surface.shell(), sigma, Summation::direct, 2);
     const auto b = detail::default_scale_moments(surface, surface.shell(), sigma, Summation::grid, 2);
     const auto c = detail::default_scale_moments(surface, surface.shell(), sigma, Summation::rows, 2);

@@ -397,7 +397,8 @@ class MomentScale {
 
 }  // namespace
 
-// `default`: the moments at three scales, σ = r/2 and 0.7 and 0.5 of it, and the largest scale
+// `default`: the moments at three scales, σ = r/2 and 0.7 and 0.5 of it (of 3.54/2 at most, see
+// below), and the largest scale
 // whose normal agrees with every finer one (the intersection-of-confidence-intervals rule): on a
 // smooth surface the largest scale averages out the voxel noise; near an edge, a corner or a
 // part thinner than its ball it leans, disagrees with the finer scales, and a finer scale that
@@ -411,7 +412,9 @@ class MultiScaleEstimator : public Estimator {
       : surface_(surface) {
     const double largest = radius / 2;
     for (double ratio : {0.5, 0.7, 1.0}) {  // finest first
-      const double sigma = largest * ratio;
+      // The finer scales are there to resolve voxel-sized features: beyond the default radius
+      // they stay where they are at it (σ 0.89 and 1.24) instead of growing with r.
+      const double sigma = ratio == 1.0 ? largest : ratio * std::min(largest, default_radius / 2);
       scales_.push_back(std::make_unique<MomentScale>(surface, sigma, radius, summation, voxels, threads));
       noise_deg_.push_back(noise_at_sigma / (sigma * sigma));
     }
@@ -486,7 +489,8 @@ class MultiScaleEstimator : public Estimator {
   }
 
   static constexpr int max_direct_reach = 32;
-  static constexpr double noise_at_sigma = 4.5;  // degrees at σ = 1
+  static constexpr double default_radius = 3.54;  // NormalOptions' default
+  static constexpr double noise_at_sigma = 4.5;   // degrees at σ = 1
   static constexpr double kappa = 1.25;
   const Surface& surface_;
   std::vector<std::unique_ptr<MomentScale>> scales_;

@@ -87,6 +87,55 @@ Result in_child(const Case& work, int repeats, double timeout_s) {
   return r;
 }
 
+// Two cases timed in turn in one child process (which of the two goes first alternates), `pairs`
+// times after a warm-up of each: the median of the per-pair ratios B ÷ A, so that a slow spell
+// of this shared machine weighs on both sides of a ratio. Negative when it failed or timed out.
+double paired_ratio(const Case& a, const Case& b, int pairs, double timeout_s) {
+  int fd[2];
+  if (pipe(fd) != 0) return -1;
+  const pid_t pid = fork();
+  if (pid == 0) {
+    close(fd[0]);
+    auto timed = [](const Case& c) {
+      c.prepare();
+      const auto t0 = Clock::now();
+      c.run();
+      return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    };
+    timed(a), timed(b);  // warm-up
+    std::vector<double> ratios;
+    for (int i = 0; i < pairs; ++i) {
+      double ta, tb;
+      if (i % 2 == 0) {
+        ta = timed(a), tb = timed(b);
+      } else {
+        tb = timed(b), ta = timed(a);
+      }
+      ratios.push_back(tb / ta);
+    }
+    std::sort(ratios.begin(), ratios.end());
+    const double out = ratios[ratios.size() / 2];
+    if (write(fd[1], &out, sizeof out) != sizeof out) _exit(2);
+    _exit(0);
+  }
+  close(fd[1]);
+  const auto start = Clock::now();
+  int status = 0;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::duration<double>(Clock::now() - start).count() > timeout_s) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      close(fd[0]);
+      return -1;
+    }
+    usleep(2000);
+  }
+  double ratio = -1;
+  if (read(fd[0], &ratio, sizeof ratio) != sizeof ratio) ratio = -1;
+  close(fd[0]);
+  return ratio;
+}
+
 // Recomputes every section of a fresh copy of `model`; the copy is made before the clock starts
 // (for the 10^6 sphere it is 0.5 GB, about a second of page faults here, and not computing).
 Case compute(const Model& model, NormalMethod method, double radius, unsigned threads) {
@@ -207,22 +256,27 @@ int main(int argc, char** argv) {
       report({name, "default", 3.54, threads, in_child(compute(sphere, NormalMethod::best, 3.54, threads), quick ? 1 : 3, timeout)});
   }
 
-  // The target ratios, from the rows above and from whole-process runs.
-  md << "\n## Targets\n\n| case | measured | required | aim |\n|---|---|---|---|\n";
+  // The target ratios: each measured as interleaved pairs in one process (paired_ratio), the
+  // absolute times from the rows above, and whole-process runs.
+  md << "\n## Targets\n\nRatios are medians of " << (quick ? 3 : 9)
+     << " interleaved pairs timed in one process (the table above has each side's own median).\n\n"
+     << "| case | measured | required | aim |\n|---|---|---|---|\n";
+  const int pairs = quick ? 3 : 9;
+  auto ratio_text = [&](double r) { return r > 0 ? fmt("%.2f", r) : std::string("stopped or failed"); };
   for (const std::string& model : models) {
-    for (const char* method : {"default", "tangent"}) {
-      const Result* small = find(model, method, 3.54, 2);
-      const Result* large = find(model, method, 100, 2);
-      if (small && large) {
-        const std::string v = large->ok && small->ok ? fmt("%.1f", large->ms / small->ms)
-                                                     : "> " + fmt("%.0f", timeout * 1000 / small->ms) + " (r = 100 stopped)";
-        md << "| " << model << " " << method << ": r = 100 time ÷ r = 3.54 time | " << v << " | ≤ 5 | ≤ 2 |\n";
-      }
+    const auto loaded = load_shared_model(model);
+    if (!loaded) continue;
+    for (NormalMethod m : {NormalMethod::best, NormalMethod::tangent}) {
+      if (!find(model, normal_method_name(m), 100, 2)) continue;
+      const double r = paired_ratio(compute(*loaded, m, 3.54, 2), compute(*loaded, m, 100, 2), pairs, 4 * timeout);
+      md << "| " << model << " " << normal_method_name(m) << ": r = 100 time ÷ r = 3.54 time | " << ratio_text(r) << " | ≤ 5 | ≤ 2 |\n";
     }
-    const Result* one = find(model, "default", 3.54, 1);
     const Result* two = find(model, "default", 3.54, 2);
-    if (one && two && one->ok && two->ok)
-      md << "| " << model << " default: 2 threads ÷ 1 thread | " << fmt("%.2f", two->ms / one->ms) << " | ≤ 0.6 | ≤ 0.52 |\n";
+    if (find(model, "default", 3.54, 1) && two) {
+      const double r = paired_ratio(compute(*loaded, NormalMethod::best, 3.54, 1), compute(*loaded, NormalMethod::best, 3.54, 2),
+                                    pairs, 4 * timeout);
+      md << "| " << model << " default: 2 threads ÷ 1 thread | " << ratio_text(r) << " | ≤ 0.6 | ≤ 0.52 |\n";
+    }
     if (two && two->ok) md << "| " << model << " default, r = 3.54, 2 threads | " << fmt("%.1f ms", two->ms) << " | ≤ 20 ms | ≤ 5 ms |\n";
     const Result* paper = find(model, "tangent", 3.54, 2);
     if (paper && paper->ok) md << "| " << model << " tangent, r = 3.54, 2 threads | " << fmt("%.1f ms", paper->ms) << " | ≤ 100 ms | ≤ 20 ms |\n";

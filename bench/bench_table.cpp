@@ -38,6 +38,21 @@ struct Case {
   std::function<std::size_t()> run;
 };
 
+// Waits for the child; false (and the child killed) when it takes longer than `timeout_s`.
+bool wait_for_child(pid_t pid, double timeout_s) {
+  const auto start = Clock::now();
+  int status = 0;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::duration<double>(Clock::now() - start).count() > timeout_s) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      return false;
+    }
+    usleep(2000);
+  }
+  return true;
+}
+
 // Runs the case `repeats` times in a child process.
 Result in_child(const Case& work, int repeats, double timeout_s) {
   int fd[2];
@@ -64,17 +79,10 @@ Result in_child(const Case& work, int repeats, double timeout_s) {
   }
   close(fd[1]);
   Result r;
-  const auto start = Clock::now();
-  int status = 0;
-  while (waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::duration<double>(Clock::now() - start).count() > timeout_s) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      r.timed_out = true;
-      close(fd[0]);
-      return r;
-    }
-    usleep(2000);
+  if (!wait_for_child(pid, timeout_s)) {
+    r.timed_out = true;
+    close(fd[0]);
+    return r;
   }
   double in[3];
   if (read(fd[0], in, sizeof in) == sizeof in) {
@@ -119,16 +127,9 @@ double paired_ratio(const Case& a, const Case& b, int pairs, double timeout_s) {
     _exit(0);
   }
   close(fd[1]);
-  const auto start = Clock::now();
-  int status = 0;
-  while (waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::duration<double>(Clock::now() - start).count() > timeout_s) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      close(fd[0]);
-      return -1;
-    }
-    usleep(2000);
+  if (!wait_for_child(pid, timeout_s)) {
+    close(fd[0]);
+    return -1;
   }
   double ratio = -1;
   if (read(fd[0], &ratio, sizeof ratio) != sizeof ratio) ratio = -1;

@@ -40,7 +40,7 @@ void print_markdown(const std::vector<EvaluationRow>& rows, const EvalArgs& a, c
       << "along both +truth and −truth (a part one voxel thick), or one in the exact middle of its\n"
       << "digitized wall along the truth (the line through its centre leaves the solid at the same\n"
       << "distance both ways, so its cells are symmetric about it and which surface is nearer is below\n"
-      << "what the voxels record; in the 2-3 voxel bowls about one voxel in eight).\n\n"
+      << "what the voxels record).\n\n"
       << "Shapes (fixed seed: random rotations and sub-voxel offsets): spheres R 6-40, tori with minor radius\n"
       << "4-12 (major 2.5×), ellipsoids (s, 0.7s, 0.45s), a 1-voxel plate (sign-agnostic), bowls (lower\n"
       << "hemispherical shells 2-4 thick, the rim left out), a 20³ cube (face interiors at least 5 cells from\n"

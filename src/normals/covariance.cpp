@@ -8,12 +8,12 @@ namespace {
 class CovarianceEstimator : public Estimator {
  public:
   CovarianceEstimator(const Surface& surface, double radius) : surface_(surface), ball_(ball_offsets(radius)) {}
-  Vec3 normal_at(int x, int y, int z, Scratch&) const override {
+  Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
     OffsetMoments m;
     m.add(0, 0, 0);  // the voxel itself
     for (const BallOffset& o : ball_)
       if (inside_cell(surface_, x + o.dx, y + o.dy, z + o.dz)) m.add(o.dx, o.dy, o.dz);
-    return orient_to_outside(surface_, ball_, x, y, z, smallest_eigenvector(m.covariance()));
+    return orient_to_outside(surface_, ball_, x, y, z, smallest_eigenvector(m.covariance()), scratch.outside);
   }
 
  private:

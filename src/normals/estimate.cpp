@@ -125,10 +125,10 @@ Vec3 orient_by_outside(const std::vector<Vec3>& weighted, Vec3 n) {
   return front >= back ? n : Vec3{-n[0], -n[1], -n[2]};
 }
 
-Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n) {
-  std::vector<Vec3> weighted;
-  gather_outside(surface, ball, x, y, z, weighted);
-  return orient_by_outside(weighted, n);
+Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n,
+                       std::vector<Vec3>& buffer) {
+  gather_outside(surface, ball, x, y, z, buffer);
+  return orient_by_outside(buffer, n);
 }
 
 Vec3 smallest_eigenvector(const std::array<double, 9>& m, double* smallest, double* middle) {

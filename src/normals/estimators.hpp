@@ -146,8 +146,9 @@ Vec3 prefer_sky(Vec3 n);
 
 // Orients an unsigned direction toward the outside found by the flood fill: the side of the
 // plane through the voxel that holds more outside cells of the ball wins (a thin wall, open on
-// both sides, falls back to prefer_sky).
-Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n);
+// both sides, falls back to prefer_sky). `buffer`: working memory (gather_outside).
+Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n,
+                       std::vector<Vec3>& buffer);
 
 // The outside cells of `ball` around (x, y, z) (the flood fill's, plus everything beyond the
 // grid), each as its offset d weighted by 1/|d|⁴: what orient_to_outside weighs, gathered once

@@ -9,13 +9,13 @@ namespace {
 class PcaEstimator : public Estimator {
  public:
   PcaEstimator(const Surface& surface, double radius) : surface_(surface), ball_(ball_offsets(radius)) {}
-  Vec3 normal_at(int x, int y, int z, Scratch&) const override {
+  Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
     OffsetMoments m;
     if (face_exposed(x, y, z)) m.add(0, 0, 0);
     for (const BallOffset& o : ball_)
       if (in_grid(surface_, x + o.dx, y + o.dy, z + o.dz) && face_exposed(x + o.dx, y + o.dy, z + o.dz)) m.add(o.dx, o.dy, o.dz);
     if (m.count < 3) return local_mass_fallback(surface_, x, y, z);
-    return orient_to_outside(surface_, ball_, x, y, z, smallest_eigenvector(m.covariance()));
+    return orient_to_outside(surface_, ball_, x, y, z, smallest_eigenvector(m.covariance()), scratch.outside);
   }
 
  private:

@@ -411,16 +411,17 @@ class MultiScaleEstimator : public Estimator {
                       std::span<const std::array<int, 3>> voxels, unsigned threads)
       : surface_(surface) {
     const double largest = radius / 2;
+    std::vector<double> noise_deg;  // per scale
     for (double ratio : {0.5, 0.7, 1.0}) {  // finest first
       // The finer scales are there to resolve voxel-sized features: beyond the default radius
       // they stay where they are at it (σ 0.89 and 1.24) instead of growing with r.
       const double sigma = ratio == 1.0 ? largest : ratio * std::min(largest, default_radius / 2);
       scales_.push_back(std::make_unique<MomentScale>(surface, sigma, radius, summation, voxels, threads));
-      noise_deg_.push_back(noise_at_sigma / (sigma * sigma));
+      noise_deg.push_back(noise_at_sigma / (sigma * sigma));
     }
     for (std::size_t i = 0; i < scales_.size(); ++i)
       for (std::size_t j = 0; j < scales_.size(); ++j)
-        agreement_[i][j] = std::cos(std::min(90.0, kappa * (noise_deg_[i] + noise_deg_[j])) * M_PI / 180);
+        agreement_[i][j] = std::cos(std::min(90.0, kappa * (noise_deg[i] + noise_deg[j])) * M_PI / 180);
   }
 
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
@@ -494,7 +495,6 @@ class MultiScaleEstimator : public Estimator {
   static constexpr double kappa = 1.25;
   const Surface& surface_;
   std::vector<std::unique_ptr<MomentScale>> scales_;
-  std::vector<double> noise_deg_;
   std::array<std::array<double, 3>, 3> agreement_{};
 };
 

@@ -3,8 +3,9 @@
 // sums (cost independent of the radius).
 #include <cmath>
 
-#include "test_support.hpp"
 #include "normals/estimators.hpp"
+#include "normals/occupancy_bits.hpp"
+#include "test_support.hpp"
 #include "voxnorm/normals.hpp"
 #include "voxnorm/shapes.hpp"
 
@@ -13,7 +14,8 @@ namespace {
 
 // Largest difference between two sets of moments, relative to the largest magnitude of each
 // quantity over the voxels.
-double relative_difference(const std::vector<std::array<double, 10>>& a, const std::vector<std::array<double, 10>>& b) {
+double relative_difference(const std::vector<std::array<double, 10>>& a,
+                           const std::vector<std::array<double, 10>>& b) {
   double worst = 0;
   for (int k = 0; k < 10; ++k) {
     double scale = 0;
@@ -47,8 +49,9 @@ void expect_same(const VoxelGrid& grid, double radius) {
 }
 
 TEST(Summation, GridEqualsDirectOnASphere) {
-  const VoxelGrid sphere = digitize([](const Vec3& p) { return std::hypot(p[0] - 15.3, p[1] - 14.8, p[2] - 15.1) - 11; },
-                                    31, 30, 31, [](int, int, int) { return std::uint8_t{1}; });
+  const VoxelGrid sphere =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 15.3, p[1] - 14.8, p[2] - 15.1) - 11; }, 31, 30,
+               31, [](int, int, int) { return std::uint8_t{1}; });
   for (double r : {1.7, 3.54, 5.0, 9.0}) expect_same(sphere, r);
 }
 
@@ -63,6 +66,30 @@ TEST(Summation, GridEqualsDirectOnThinParts) {
   for (int y = 2; y < 18; ++y)
     for (int x = 2; x < 18; ++x) plate.set(x, y, 2, {1, 0});
   expect_same(plate, 3.54);
+}
+
+// The bit rows the direct sums read hold exactly the surface's inside cells, and read as outside
+// beyond the grid on both sides (windows start left of the grid for voxels near x = 0).
+TEST(OccupancyBits, WindowsAreTheInsideCellsAndOutsideBeyondTheGrid) {
+  const VoxelGrid blob =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 9.3, p[1] - 6.8, p[2] - 7.1) - 6.5; }, 19, 14, 15,
+               [](int, int, int) { return std::uint8_t{1}; });
+  const Surface surface(blob, ShellPolicy::shell26);
+  const detail::OccupancyBits bits(surface, 2);
+  std::size_t set = 0;
+  for (int z = 0; z < surface.nz(); ++z)
+    for (int y = 0; y < surface.ny(); ++y)
+      for (int x0 = -detail::OccupancyBits::padding;
+           x0 + detail::OccupancyBits::window_cells <= surface.nx() + detail::OccupancyBits::padding; ++x0) {
+        const std::uint64_t w = bits.window(x0, y, z);
+        for (int i = 0; i < detail::OccupancyBits::window_cells; ++i) {
+          const int x = x0 + i;
+          const bool inside = x >= 0 && x < surface.nx() && surface.inside(x, y, z);
+          ASSERT_EQ((w >> i & 1) != 0, inside) << x << " " << y << " " << z;
+          set += inside;
+        }
+      }
+  EXPECT_GT(set, 0u);
 }
 
 }  // namespace

@@ -20,6 +20,7 @@
 
 #include "common/memory.hpp"
 #include "estimators.hpp"
+#include "occupancy_bits.hpp"
 
 namespace voxnorm::detail {
 namespace {
@@ -90,9 +91,12 @@ class LineSmoother {
  public:
   // `kernel` is b tabulated over [−reach, reach].
   LineSmoother(int length, int reach, const std::vector<int>& boxes, const std::vector<double>& kernel)
-      : length_(length), reach_(reach), boxes_(boxes), kernel_(kernel),
-        by_boxes_(!boxes.empty() &&
-                  5.0 * (length + 2.0 * reach) * boxes.size() < double(length) * std::min(length, 2 * reach + 1)) {
+      : length_(length),
+        reach_(reach),
+        boxes_(boxes),
+        kernel_(kernel),
+        by_boxes_(!boxes.empty() && 5.0 * (length + 2.0 * reach) * boxes.size() <
+                                        double(length) * std::min(length, 2 * reach + 1)) {
     if (by_boxes_) {
       buffer_.resize(static_cast<std::size_t>(length + 2 * reach));
       prefix_.resize(buffer_.size() + 1);
@@ -120,7 +124,8 @@ class LineSmoother {
       for (int t = 0; t < length_; ++t) {
         double sum = 0;
         const int s0 = std::max(0, t - reach_), s1 = std::min(length_ - 1, t + reach_);
-        for (int u = s0; u <= s1; ++u) sum += kernel_[static_cast<std::size_t>(t - u + reach_)] * buffer_[static_cast<std::size_t>(u)];
+        for (int u = s0; u <= s1; ++u)
+          sum += kernel_[static_cast<std::size_t>(t - u + reach_)] * buffer_[static_cast<std::size_t>(u)];
         out[t * out_stride] = sum;
       }
       return;
@@ -134,7 +139,8 @@ class LineSmoother {
     for (int h : boxes_) {
       prefix_[0] = 0;
       for (long i = 0; i < size; ++i) prefix_[i + 1] = prefix_[i] + buffer_[i];
-      for (long i = 0; i < size; ++i) buffer_[i] = prefix_[std::min(size, i + h + 1)] - prefix_[std::max(0L, i - h)];
+      for (long i = 0; i < size; ++i)
+        buffer_[i] = prefix_[std::min(size, i + h + 1)] - prefix_[std::max(0L, i - h)];
     }
     for (int t = 0; t < length_; ++t) out[t * out_stride] = buffer_[static_cast<std::size_t>(t + reach_)];
   }
@@ -152,16 +158,18 @@ class LineSmoother {
 class MomentScale {
  public:
   // `orientation_radius`: the ball in which orient_to_outside looks for outside cells.
-  MomentScale(const Surface& surface, double sigma, double orientation_radius, Summation summation,
-              std::span<const std::array<int, 3>> voxels, unsigned threads)
-      : surface_(surface) {
+  // `bits`: the surface's occupancy, shared by the scales (read by the direct sums).
+  MomentScale(const Surface& surface, const OccupancyBits& bits, double sigma, double orientation_radius,
+              Summation summation, std::span<const std::array<int, 3>> voxels, unsigned threads)
+      : surface_(surface), bits_(bits) {
     if (sigma < small_sigma) {
       // Few boxes of half-width 0 or 1 are a poor bell at this size: a sampled Gaussian over
       // ±2.5σ (at most 9 cells a side), summed directly or by rows (not over the whole grid,
       // whose running sums need boxes).
       reach_ = static_cast<int>(std::ceil(2.5 * sigma));
       weights_.assign(static_cast<std::size_t>(2 * reach_ + 1), 0.0);
-      for (int k = -reach_; k <= reach_; ++k) weights_[static_cast<std::size_t>(k + reach_)] = std::exp(-k * k / (2 * sigma * sigma));
+      for (int k = -reach_; k <= reach_; ++k)
+        weights_[static_cast<std::size_t>(k + reach_)] = std::exp(-k * k / (2 * sigma * sigma));
     } else {
       boxes_ = box_half_widths(sigma, box_count);
       for (int h : boxes_) reach_ += h;
@@ -181,18 +189,23 @@ class MomentScale {
       if (k < 0) half += -k * weight(k);
     }
     flat_moment_ = half * total * total;
+    build_tables();
     orientation_ball_ = ball_offsets(std::min(orientation_radius, 4.0));
 
     // Cost of each way of summing, in units of one neighbourhood cell visited by the direct sum
-    // (constants measured on this machine, ta_omcv, one thread).
+    // cell by cell, about 1.8 ns (constants measured on this machine, ta_omcv, one thread). The
+    // table-driven direct sum costs about 1.3 + 2 ns per neighbourhood row and per table.
     const double cells = double(surface.nx()) * surface.ny() * surface.nz();
     const double targets = double(voxels.size());
     const double side = 2.0 * reach_ + 1;
     const double rows_y = std::min(side, double(surface.ny())), rows_z = std::min(side, double(surface.nz()));
-    const double direct_cost = targets * side * side * std::min(side, double(surface.nx()));
+    const double direct_cost = tables_.empty()
+                                   ? targets * side * side * std::min(side, double(surface.nx()))
+                                   : targets * rows_y * rows_z * (0.7 + 1.1 * double(tables_.size()));
     const double rows_cost = cells * 20 + targets * rows_y * rows_z * 4;
     const double grid_cost = cells * grid_cost_per_cell;
-    const bool grid_fits = !boxes_.empty() && cells * 7 * sizeof(double) < 4e9;  // peak: about 7 doubles per cell
+    const bool grid_fits =
+        !boxes_.empty() && cells * 7 * sizeof(double) < 4e9;  // peak: about 7 doubles per cell
     strategy_ = summation;
     if (summation == Summation::automatic || summation == Summation::fft) {  // fft: tangent only
       strategy_ = Summation::rows;
@@ -203,10 +216,69 @@ class MomentScale {
     if (strategy_ == Summation::rows) build_rows(threads);
   }
 
-
   LocalMoments direct(int x, int y, int z) const {
-    // Separable weight: along each row (fixed dy, dz) sum b(dx)·(1, dx, dx²) over the solid
-    // cells, then fold the row in with its dy, dz factors.
+    LocalMoments m;
+    const MomentScale* self = this;
+    sum_directly(x, y, z, &self, 1, &m);
+    return m;
+  }
+
+  // The largest reach the table-driven direct sums handle: the neighbourhood row fits one
+  // OccupancyBits window.
+  static constexpr int max_table_reach = (OccupancyBits::window_cells - 1) / 2;
+
+  // The moments of `count` scales at (x, y, z), summed directly in one walk over the largest
+  // one's neighbourhood. The weight is separable: along each row (fixed dy, dz) the sums
+  // Σ b(dx)·inside·dxᵏ (k ≤ 2) come from tables indexed by 8 cells of occupancy at a time; the
+  // rows of one dz are summed with their dy factors, then each dz is folded in with its own.
+  static void sum_directly(int x, int y, int z, const MomentScale* const* scales, std::size_t count,
+                           LocalMoments* out) {
+    const MomentScale& first = *scales[0];
+    const Surface& surface = first.surface_;
+    int reach = 0;
+    for (std::size_t k = 0; k < count; ++k) reach = std::max(reach, scales[k]->reach_);
+    if (reach > max_table_reach) {
+      for (std::size_t k = 0; k < count; ++k) out[k] = scales[k]->direct_by_cells(x, y, z);
+      return;
+    }
+    const std::uint64_t row_mask = (std::uint64_t{1} << (2 * reach + 1)) - 1;
+    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface.nz() - 1 - z); ++dz) {
+      double partial[3][6] = {};  // per scale: Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1), wy·dy²·s0
+      for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface.ny() - 1 - y); ++dy) {
+        const std::uint64_t row = first.bits_.window(x - reach, y + dy, z + dz) & row_mask;
+        if (!row) continue;
+        for (std::size_t k = 0; k < count; ++k) {
+          const MomentScale& s = *scales[k];
+          const int r = s.reach_;
+          if (std::abs(dy) > r || std::abs(dz) > r) continue;
+          const std::uint64_t cells = row >> (reach - r);
+          double s0 = 0, s1 = 0, s2 = 0;
+          for (std::size_t c = 0; c < s.tables_.size(); ++c) {
+            const auto& e = s.tables_[c][(cells >> (8 * c)) & 0xFF];
+            s0 += e[0], s1 += e[1], s2 += e[2];
+          }
+          const double w = s.weight(dy), wd = w * dy, wdd = wd * dy;
+          double* p = partial[k];
+          p[0] += w * s0, p[1] += w * s1, p[2] += w * s2, p[3] += wd * s0, p[4] += wd * s1, p[5] += wdd * s0;
+        }
+      }
+      for (std::size_t k = 0; k < count; ++k) {
+        const MomentScale& s = *scales[k];
+        if (std::abs(dz) > s.reach_) continue;
+        const double* p = partial[k];
+        const double w = s.weight(dz), wd = w * dz, wdd = wd * dz;
+        LocalMoments& m = out[k];
+        m.mass += w * p[0];
+        m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
+        m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
+        m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
+      }
+    }
+  }
+
+  // The direct sum cell by cell, for reaches beyond the tables' (only ever chosen when the
+  // grid path cannot be: a very large radius on a huge grid).
+  LocalMoments direct_by_cells(int x, int y, int z) const {
     LocalMoments m;
     const int x0 = std::max(-reach_, -x), x1 = std::min(reach_, surface_.nx() - 1 - x);
     for (int dz = std::max(-reach_, -z); dz <= std::min(reach_, surface_.nz() - 1 - z); ++dz) {
@@ -293,7 +365,26 @@ class MomentScale {
 
  private:
   std::size_t index(int x, int y, int z) const {
-    return static_cast<std::size_t>(x) + static_cast<std::size_t>(surface_.nx()) * (y + static_cast<std::size_t>(surface_.ny()) * z);
+    return static_cast<std::size_t>(x) +
+           static_cast<std::size_t>(surface_.nx()) * (y + static_cast<std::size_t>(surface_.ny()) * z);
+  }
+
+  // tables_[c][bits] = Σ b(dx)·(1, dx, dx²) over the set bits i of `bits`, dx = 8c + i − reach
+  // (cells past the reach weigh nothing).
+  void build_tables() {
+    if (reach_ > max_table_reach) return;
+    tables_.resize(static_cast<std::size_t>((2 * reach_ + 1 + 7) / 8));
+    for (std::size_t c = 0; c < tables_.size(); ++c)
+      for (int bits = 0; bits < 256; ++bits) {
+        double s0 = 0, s1 = 0, s2 = 0;
+        for (int i = 0; i < 8; ++i) {
+          const int dx = static_cast<int>(8 * c) + i - reach_;
+          if (!(bits >> i & 1) || dx > reach_) continue;
+          const double w = weight(dx);
+          s0 += w, s1 += w * dx, s2 += w * dx * dx;
+        }
+        tables_[c][static_cast<std::size_t>(bits)] = {s0, s1, s2};
+      }
   }
 
   // The ten sums Σ_p w(p − c)·inside(p)·P(p) for P = xᵃ·yᵇ·zᶜ, (a, b, c) in the order of
@@ -305,9 +396,11 @@ class MomentScale {
   // pass column by column, keeping only the target voxels' values.
   void build_fields(std::span<const std::array<int, 3>> targets, unsigned threads) {
     const int nx = surface_.nx(), ny = surface_.ny(), nz = surface_.nz();
-    const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz, slice = static_cast<std::size_t>(nx) * ny;
+    const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz,
+                      slice = static_cast<std::size_t>(nx) * ny;
     slot_.assign(cells, -1);
-    for (std::size_t t = 0; t < targets.size(); ++t) slot_[index(targets[t][0], targets[t][1], targets[t][2])] = static_cast<int>(t);
+    for (std::size_t t = 0; t < targets.size(); ++t)
+      slot_[index(targets[t][0], targets[t][1], targets[t][2])] = static_cast<int>(t);
     target_fields_.assign(targets.size(), {});
 
     // (source A index, power of y) for the six B fields.
@@ -320,17 +413,21 @@ class MomentScale {
       for (auto& f : a_fields) f.resize(slice);
       for (std::size_t z = begin; z < end; ++z) {
         for (int y = 0; y < ny; ++y)
-          for (int x = 0; x < nx; ++x) occupancy[y * nx + x] = surface_.inside(x, y, static_cast<int>(z)) ? 1.0 : 0.0;
+          for (int x = 0; x < nx; ++x)
+            occupancy[y * nx + x] = surface_.inside(x, y, static_cast<int>(z)) ? 1.0 : 0.0;
         for (int y = 0; y < ny; ++y)
-          for (int k = 0; k < 3; ++k) along_x.smooth(occupancy.data() + y * nx, 1, k, a_fields[k].data() + y * nx, 1);
+          for (int k = 0; k < 3; ++k)
+            along_x.smooth(occupancy.data() + y * nx, 1, k, a_fields[k].data() + y * nx, 1);
         for (int x = 0; x < nx; ++x)
           for (int j = 0; j < 6; ++j)
-            along_y.smooth(a_fields[b_jobs[j][0]].data() + x, nx, b_jobs[j][1], b_fields[j].get() + z * slice + x, nx);
+            along_y.smooth(a_fields[b_jobs[j][0]].data() + x, nx, b_jobs[j][1],
+                           b_fields[j].get() + z * slice + x, nx);
       }
     });
     // (source B index, power of z) for the ten fields, in from_fields order:
     // 1, x, y, z, x², y², z², xy, xz, yz.
-    static constexpr int z_jobs[10][2] = {{0, 0}, {3, 0}, {1, 0}, {0, 1}, {5, 0}, {2, 0}, {0, 2}, {4, 0}, {3, 1}, {1, 1}};
+    static constexpr int z_jobs[10][2] = {{0, 0}, {3, 0}, {1, 0}, {0, 1}, {5, 0},
+                                          {2, 0}, {0, 2}, {4, 0}, {3, 1}, {1, 1}};
     parallel_for(slice, threads, 16, [&](std::size_t begin, std::size_t end) {
       LineSmoother along_z(nz, reach_, boxes_, weights_);
       std::vector<double> column(static_cast<std::size_t>(nz));
@@ -341,7 +438,8 @@ class MomentScale {
         for (int j = 0; j < 10; ++j) {
           along_z.smooth(b_fields[z_jobs[j][0]].get() + c, slice, z_jobs[j][1], column.data(), 1);
           for (int z = 0; z < nz; ++z)
-            if (const int t = slot_[c + z * slice]; t >= 0) target_fields_[static_cast<std::size_t>(t)][j] = column[z];
+            if (const int t = slot_[c + z * slice]; t >= 0)
+              target_fields_[static_cast<std::size_t>(t)][j] = column[z];
         }
       }
     });
@@ -351,7 +449,8 @@ class MomentScale {
   // The scale's normal from its moments at (x, y, z).
   // `outside`: the gathered outside cells of the orientation ball (gathered here when empty and
   // `gathered` is false; shared by the scales of one voxel).
-  Vec3 normal_from(const LocalMoments& m, int x, int y, int z, std::vector<Vec3>& outside, bool& gathered) const {
+  Vec3 normal_from(const LocalMoments& m, int x, int y, int z, std::vector<Vec3>& outside,
+                   bool& gathered) const {
     const Vec3 moment{-m.first[0], -m.first[1], -m.first[2]};
     const double reliability = std::sqrt(dot(moment, moment)) / flat_moment_;
     const double blend = std::clamp((reliability - 0.2) / 0.4, 0.0, 1.0);
@@ -378,12 +477,15 @@ class MomentScale {
   }
 
   LocalMoments moments(int x, int y, int z) const {
-    return strategy_ == Summation::grid ? from_fields(x, y, z) : strategy_ == Summation::rows ? from_rows(x, y, z) : direct(x, y, z);
+    return strategy_ == Summation::grid   ? from_fields(x, y, z)
+           : strategy_ == Summation::rows ? from_rows(x, y, z)
+                                          : direct(x, y, z);
   }
 
  private:
-
   const Surface& surface_;
+  const OccupancyBits& bits_;
+  std::vector<std::array<std::array<double, 3>, 256>> tables_;  // direct sums, see build_tables
   std::vector<int> boxes_;
   int reach_ = 0;
   std::vector<double> weights_;
@@ -409,14 +511,15 @@ class MultiScaleEstimator : public Estimator {
  public:
   MultiScaleEstimator(const Surface& surface, double radius, Summation summation,
                       std::span<const std::array<int, 3>> voxels, unsigned threads)
-      : surface_(surface) {
+      : surface_(surface), bits_(surface, threads) {
     const double largest = radius / 2;
-    std::vector<double> noise_deg;  // per scale
+    std::vector<double> noise_deg;          // per scale
     for (double ratio : {0.5, 0.7, 1.0}) {  // finest first
       // The finer scales are there to resolve voxel-sized features: beyond the default radius
       // they stay where they are at it (σ 0.89 and 1.24) instead of growing with r.
       const double sigma = ratio == 1.0 ? largest : ratio * std::min(largest, default_radius / 2);
-      scales_.push_back(std::make_unique<MomentScale>(surface, sigma, radius, summation, voxels, threads));
+      scales_.push_back(
+          std::make_unique<MomentScale>(surface, bits_, sigma, radius, summation, voxels, threads));
       noise_deg.push_back(noise_at_sigma / (sigma * sigma));
     }
     for (std::size_t i = 0; i < scales_.size(); ++i)
@@ -453,60 +556,41 @@ class MultiScaleEstimator : public Estimator {
   }
 
  private:
-  // The moments of every directly summed scale in one walk over the largest one's
-  // neighbourhood: the same sums, in the same order, as MomentScale::direct.
+  // The moments of every directly summed scale, in one walk over the largest one's
+  // neighbourhood (the same sums, in the same order, as MomentScale::direct).
   void direct_moments(int x, int y, int z, std::array<LocalMoments, 3>& m) const {
-    int reach = -1;
+    std::array<const MomentScale*, 3> direct;
+    std::array<LocalMoments, 3> sums;
+    std::size_t count = 0;
     for (const auto& s : scales_)
-      if (s->strategy() == Summation::direct) reach = std::max(reach, s->reach());
-    if (reach < 0) return;
-    const int x0 = std::max(-reach, -x), x1 = std::min(reach, surface_.nx() - 1 - x);
-    bool inside[2 * max_direct_reach + 1];
-    if (reach > max_direct_reach) {
-      for (std::size_t k = 0; k < scales_.size(); ++k)
-        if (scales_[k]->strategy() == Summation::direct) m[k] = scales_[k]->moments(x, y, z);
-      return;
-    }
-    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
-      for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface_.ny() - 1 - y); ++dy) {
-        bool any = false;
-        for (int dx = x0; dx <= x1; ++dx) any |= inside[dx + reach] = surface_.inside(x + dx, y + dy, z + dz);
-        if (!any) continue;
-        for (std::size_t k = 0; k < scales_.size(); ++k) {
-          const MomentScale& s = *scales_[k];
-          const int r = s.reach();
-          if (s.strategy() != Summation::direct || std::abs(dy) > r || std::abs(dz) > r) continue;
-          double s0 = 0, s1 = 0, s2 = 0;
-          for (int dx = std::max(x0, -r); dx <= std::min(x1, r); ++dx) {
-            if (!inside[dx + reach]) continue;
-            const double w = s.weight(dx);
-            s0 += w, s1 += w * dx, s2 += w * dx * dx;
-          }
-          if (s0 == 0) continue;
-          m[k].add_row(s.weight(dy) * s.weight(dz), dy, dz, s0, s1, s2);
-        }
-      }
-    }
+      if (s->strategy() == Summation::direct) direct[count++] = s.get();
+    if (count == 0) return;
+    MomentScale::sum_directly(x, y, z, direct.data(), count, sums.data());
+    for (std::size_t k = 0, d = 0; k < scales_.size(); ++k)
+      if (scales_[k]->strategy() == Summation::direct) m[k] = sums[d++];
   }
 
-  static constexpr int max_direct_reach = 32;
   static constexpr double default_radius = 3.54;  // NormalOptions' default
   static constexpr double noise_at_sigma = 4.5;   // degrees at σ = 1
   static constexpr double kappa = 1.25;
   const Surface& surface_;
+  const OccupancyBits bits_;
   std::vector<std::unique_ptr<MomentScale>> scales_;
   std::array<std::array<double, 3>, 3> agreement_{};
 };
 
-std::vector<std::array<double, 10>> default_scale_moments(const Surface& surface, std::span<const std::array<int, 3>> voxels,
-                                                          double sigma, Summation summation, unsigned threads) {
-  const MomentScale scale(surface, sigma, 2 * sigma, summation, voxels, threads);
+std::vector<std::array<double, 10>> default_scale_moments(const Surface& surface,
+                                                          std::span<const std::array<int, 3>> voxels,
+                                                          double sigma, Summation summation,
+                                                          unsigned threads) {
+  const OccupancyBits bits(surface, threads);
+  const MomentScale scale(surface, bits, sigma, 2 * sigma, summation, voxels, threads);
   std::vector<std::array<double, 10>> out;
   out.reserve(voxels.size());
   for (const auto& p : voxels) {
     const LocalMoments m = scale.moments(p[0], p[1], p[2]);
-    out.push_back({m.mass, m.first[0], m.first[1], m.first[2], m.second[0], m.second[1], m.second[2], m.second[3],
-                   m.second[4], m.second[5]});
+    out.push_back({m.mass, m.first[0], m.first[1], m.first[2], m.second[0], m.second[1], m.second[2],
+                   m.second[3], m.second[4], m.second[5]});
   }
   return out;
 }

@@ -11,11 +11,10 @@
 namespace voxnorm {
 namespace {
 
-constexpr NormalMethod methods[] = {NormalMethod::best,     NormalMethod::tangent,    NormalMethod::neighbors,
-                                     NormalMethod::cubed,    NormalMethod::gaussian,   NormalMethod::covariance,
-                                     NormalMethod::pca};
+constexpr NormalMethod methods[] = {NormalMethod::best,  NormalMethod::tangent,  NormalMethod::neighbors,
+                                    NormalMethod::cubed, NormalMethod::gaussian, NormalMethod::covariance,
+                                    NormalMethod::pca};
 using detail::normalized_or_zero;
-
 
 }  // namespace
 
@@ -47,7 +46,9 @@ const char* normal_method_name(NormalMethod method) {
 
 std::span<const NormalMethod> all_normal_methods() { return methods; }
 
-bool summation_available(Summation summation) { return summation != Summation::fft || detail::fft_available(); }
+bool summation_available(Summation summation) {
+  return summation != Summation::fft || detail::fft_available();
+}
 
 namespace detail {
 
@@ -67,7 +68,8 @@ std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOp
     case NormalMethod::best:
       return make_default(surface, radius, options.summation, voxels, options.threads);
     case NormalMethod::tangent:
-      return std::make_unique<TangentPlaneEstimator>(surface, radius, options.summation, voxels, options.threads);
+      return std::make_unique<TangentPlaneEstimator>(surface, radius, options.summation, voxels,
+                                                     options.threads);
     case NormalMethod::neighbors:
       return make_neighbors(surface);
     case NormalMethod::cubed:
@@ -89,9 +91,11 @@ std::vector<BallOffset> ball_offsets(double radius) {
     for (int dy = -reach; dy <= reach; ++dy)
       for (int dx = -reach; dx <= reach; ++dx) {
         const int d2 = dx * dx + dy * dy + dz * dz;
-        if (d2 > 0 && d2 <= radius * radius) ball.push_back({dx, dy, dz, std::sqrt(double(d2))});
+        if (d2 > 0 && d2 <= radius * radius)
+          ball.push_back({dx, dy, dz, std::sqrt(double(d2)), 1.0 / (double(d2) * d2)});
       }
-  std::stable_sort(ball.begin(), ball.end(), [](const BallOffset& a, const BallOffset& b) { return a.length < b.length; });
+  std::stable_sort(ball.begin(), ball.end(),
+                   [](const BallOffset& a, const BallOffset& b) { return a.length < b.length; });
   return ball;
 }
 
@@ -103,10 +107,14 @@ Vec3 prefer_sky(Vec3 n) {
 void gather_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,
                     std::vector<Vec3>& weighted) {
   weighted.clear();
+  if (ball.empty()) return;
+  const int reach = static_cast<int>(std::ceil(ball.back().length));  // the ball is sorted by length
+  const bool interior = x >= reach && y >= reach && z >= reach && x + reach < surface.nx() &&
+                        y + reach < surface.ny() && z + reach < surface.nz();
   for (const BallOffset& o : ball) {
     const int px = x + o.dx, py = y + o.dy, pz = z + o.dz;
-    if (in_grid(surface, px, py, pz) && !surface.outside_cell(px, py, pz)) continue;
-    const double w = 1 / (o.length * o.length * o.length * o.length);
+    if ((interior || in_grid(surface, px, py, pz)) && !surface.outside_cell(px, py, pz)) continue;
+    const double w = o.orientation_weight;
     weighted.push_back({o.dx * w, o.dy * w, o.dz * w});
   }
 }
@@ -125,8 +133,8 @@ Vec3 orient_by_outside(const std::vector<Vec3>& weighted, Vec3 n) {
   return front >= back ? n : Vec3{-n[0], -n[1], -n[2]};
 }
 
-Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n,
-                       std::vector<Vec3>& buffer) {
+Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,
+                       Vec3 n, std::vector<Vec3>& buffer) {
   gather_outside(surface, ball, x, y, z, buffer);
   return orient_by_outside(buffer, n);
 }
@@ -234,7 +242,8 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   const std::vector<Vec3> first = estimate_each(surface, all, options, &disagreement);
   // The smoothing ball stays small whatever the radius: the largest scale already averages over r,
   // and the smoothing only has to even out the voxel noise between neighbours.
-  const detail::FeatureSmoothing smoothing(std::min(options.radius, detail::smoothing_radius), detail::feature_angle_deg);
+  const detail::FeatureSmoothing smoothing(std::min(options.radius, detail::smoothing_radius),
+                                           detail::feature_angle_deg);
   std::vector<Vec3> normals(voxels.size());
   detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::Cursor cursor;
@@ -263,7 +272,8 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
   stats.surface_voxels = surface.shell().size();
   std::array<bool, 256> has_direction{};
   if (old_table)
-    for (int i = 0; i < 256; ++i) has_direction[static_cast<std::size_t>(i)] = old_table->valid(static_cast<std::uint8_t>(i));
+    for (int i = 0; i < 256; ++i)
+      has_direction[static_cast<std::size_t>(i)] = old_table->valid(static_cast<std::uint8_t>(i));
 
   // The voxels to estimate and those whose direction is carried over, x fastest then y then z:
   // collected slice by slice on all threads, each block of slices in order, blocks joined in z
@@ -276,38 +286,44 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
   };
   std::vector<Part> parts(static_cast<std::size_t>(nz));  // indexed by the block's first slice
   const Voxel* const voxels = grid.voxels().data();
-  const std::size_t slice = std::max<std::size_t>(1, static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
-  detail::parallel_for(static_cast<std::size_t>(nz), options.threads, std::max<std::size_t>(1, (1 << 18) / slice),
-                       [&](std::size_t begin, std::size_t end) {
-    if (begin >= end) return;
-    Part& part = parts[begin];
-    // Usually the targets are the block's shell voxels (the shell is in z order).
-    const auto& shell = surface.shell();
-    auto first_at = [&](std::size_t z) {
-      return std::lower_bound(shell.begin(), shell.end(), static_cast<int>(z), [](const auto& p, int v) { return p[2] < v; });
-    };
-    part.targets.reserve(static_cast<std::size_t>(first_at(end) - first_at(begin)));
-    for (std::size_t zz = begin; zz < end; ++zz)
-      for (int y = 0; y < ny; ++y) {
-        const int z = static_cast<int>(zz);
-        const std::uint8_t* const labels = surface.label_row(y, z);
-        const Voxel* const row = voxels + static_cast<std::size_t>(nx) * (static_cast<std::size_t>(y) + static_cast<std::size_t>(ny) * zz);
-        for (int x = 0; x < nx; ++x) {
-          const std::uint8_t label = labels[x];
-          if ((label & 3) != Surface::solid) continue;
-          ++part.voxels;
-          const std::uint8_t index = row[x].normal;
-          const bool has = has_direction[index];
-          if ((label & Surface::shell_flag) ? (!only_missing || !has || index == 0) : !has) {
-            part.targets.push_back({x, y, z});
-          } else if (table_changes) {
-            part.keep.push_back({x, y, z});
+  const std::size_t slice =
+      std::max<std::size_t>(1, static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
+  detail::parallel_for(
+      static_cast<std::size_t>(nz), options.threads, std::max<std::size_t>(1, (1 << 18) / slice),
+      [&](std::size_t begin, std::size_t end) {
+        if (begin >= end) return;
+        Part& part = parts[begin];
+        // Usually the targets are the block's shell voxels (the shell is in z order).
+        const auto& shell = surface.shell();
+        auto first_at = [&](std::size_t z) {
+          return std::lower_bound(shell.begin(), shell.end(), static_cast<int>(z),
+                                  [](const auto& p, int v) { return p[2] < v; });
+        };
+        part.targets.reserve(static_cast<std::size_t>(first_at(end) - first_at(begin)));
+        for (std::size_t zz = begin; zz < end; ++zz)
+          for (int y = 0; y < ny; ++y) {
+            const int z = static_cast<int>(zz);
+            const std::uint8_t* const labels = surface.label_row(y, z);
+            const Voxel* const row =
+                voxels + static_cast<std::size_t>(nx) *
+                             (static_cast<std::size_t>(y) + static_cast<std::size_t>(ny) * zz);
+            for (int x = 0; x < nx; ++x) {
+              const std::uint8_t label = labels[x];
+              if ((label & 3) != Surface::solid) continue;
+              ++part.voxels;
+              const std::uint8_t index = row[x].normal;
+              const bool has = has_direction[index];
+              if ((label & Surface::shell_flag) ? (!only_missing || !has || index == 0) : !has) {
+                part.targets.push_back({x, y, z});
+              } else if (table_changes) {
+                part.keep.push_back({x, y, z});
+              }
+            }
           }
-        }
-      }
-  });
+      });
   std::size_t target_count = 0, keep_count = 0;
-  for (const Part& p : parts) target_count += p.targets.size(), keep_count += p.keep.size(), stats.voxels += p.voxels;
+  for (const Part& p : parts)
+    target_count += p.targets.size(), keep_count += p.keep.size(), stats.voxels += p.voxels;
   std::vector<std::array<int, 3>> targets, keep;
   if (!parts.empty() && parts[0].targets.size() == target_count && parts[0].keep.size() == keep_count) {
     targets = std::move(parts[0].targets);  // one block

@@ -2,10 +2,10 @@
 // of neighbour offsets and the sign rules.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
-#include <algorithm>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -44,6 +44,7 @@ std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOp
 struct BallOffset {
   int dx, dy, dz;
   double length;
+  double orientation_weight;  // 1/length⁴: an outside cell's weight in gather_outside
 };
 std::vector<BallOffset> ball_offsets(double radius);
 
@@ -51,7 +52,9 @@ inline bool in_grid(const Surface& s, int x, int y, int z) {
   return x >= 0 && y >= 0 && z >= 0 && x < s.nx() && y < s.ny() && z < s.nz();
 }
 // Solid or enclosed cavity; cells beyond the grid are outside.
-inline bool inside_cell(const Surface& s, int x, int y, int z) { return in_grid(s, x, y, z) && s.inside(x, y, z); }
+inline bool inside_cell(const Surface& s, int x, int y, int z) {
+  return in_grid(s, x, y, z) && s.inside(x, y, z);
+}
 
 inline Vec3 normalized_or_zero(const Vec3& v) {
   const double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
@@ -113,7 +116,8 @@ class TangentPlaneEstimator : public Estimator {
   void ensure_cache() const;
   std::optional<Vec3> finish(int x, int y, int z, const TangentSums& sums, bool empty, double noise) const;
   std::size_t cell(int x, int y, int z) const {
-    return static_cast<std::size_t>(x) + static_cast<std::size_t>(surface_.nx()) * (y + static_cast<std::size_t>(surface_.ny()) * z);
+    return static_cast<std::size_t>(x) +
+           static_cast<std::size_t>(surface_.nx()) * (y + static_cast<std::size_t>(surface_.ny()) * z);
   }
 
   const Surface& surface_;
@@ -121,7 +125,7 @@ class TangentPlaneEstimator : public Estimator {
   std::array<int, 3> reach_;  // ⌊r⌋ clipped to the grid: the cache spans (2·reach_a+1) cells per axis
   mutable std::once_flag cache_built_;
   mutable std::vector<Vec3> kernel_;  // (c−p)/|c−p|³ for offsets d = p − c with 0 < |d| ≤ r, else 0
-  mutable std::size_t ball_cells_ = 0;  // offsets with a non-zero kernel
+  mutable std::size_t ball_cells_ = 0;    // offsets with a non-zero kernel
   double kernel_l1_ = 0, kernel_l2_ = 0;  // Σ|k(d)| and (Σ|k(d)|²)^½ over the ball clipped to the grid
   Summation strategy_ = Summation::direct;
   std::vector<int> slot_;  // FFT path: per cell, its index in sums_, or −1
@@ -147,8 +151,8 @@ Vec3 prefer_sky(Vec3 n);
 // Orients an unsigned direction toward the outside found by the flood fill: the side of the
 // plane through the voxel that holds more outside cells of the ball wins (a thin wall, open on
 // both sides, falls back to prefer_sky). `buffer`: working memory (gather_outside).
-Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z, Vec3 n,
-                       std::vector<Vec3>& buffer);
+Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,
+                       Vec3 n, std::vector<Vec3>& buffer);
 
 // The outside cells of `ball` around (x, y, z) (the flood fill's, plus everything beyond the
 // grid), each as its offset d weighted by 1/|d|⁴: what orient_to_outside weighs, gathered once
@@ -160,8 +164,10 @@ Vec3 orient_by_outside(const std::vector<Vec3>& weighted, Vec3 n);
 
 // For tests: the moments of one `default` scale of standard deviation σ at the voxels (mass,
 // first moment, second moments xx yy zz xy xz yz), summed the given way.
-std::vector<std::array<double, 10>> default_scale_moments(const Surface& surface, std::span<const std::array<int, 3>> voxels,
-                                                          double sigma, Summation summation, unsigned threads);
+std::vector<std::array<double, 10>> default_scale_moments(const Surface& surface,
+                                                          std::span<const std::array<int, 3>> voxels,
+                                                          double sigma, Summation summation,
+                                                          unsigned threads);
 
 // Mass, first and second moments of a set of offsets, and their covariance.
 struct OffsetMoments {
@@ -179,13 +185,14 @@ struct OffsetMoments {
   std::array<double, 9> covariance() const {
     std::array<double, 9> c{};
     for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) c[3 * a + b] = second[3 * a + b] / count - first[a] * first[b] / (count * count);
+      for (int b = 0; b < 3; ++b)
+        c[3 * a + b] = second[3 * a + b] / count - first[a] * first[b] / (count * count);
     return c;
   }
 };
 
-
 // Unit eigenvector of the smallest eigenvalue of a symmetric 3×3 matrix (row-major).
-Vec3 smallest_eigenvector(const std::array<double, 9>& m, double* smallest = nullptr, double* middle = nullptr);
+Vec3 smallest_eigenvector(const std::array<double, 9>& m, double* smallest = nullptr,
+                          double* middle = nullptr);
 
 }  // namespace voxnorm::detail

@@ -27,7 +27,8 @@ std::ptrdiff_t ShellRows::find(int x, int y, int z) const {
   const std::size_t r = row(y, z);
   const auto first = shell_.begin() + static_cast<std::ptrdiff_t>(begin_[r]);
   const auto last = shell_.begin() + static_cast<std::ptrdiff_t>(begin_[r + 1]);
-  const auto it = std::lower_bound(first, last, x, [](const std::array<int, 3>& p, int v) { return p[0] < v; });
+  const auto it =
+      std::lower_bound(first, last, x, [](const std::array<int, 3>& p, int v) { return p[0] < v; });
   return it != last && (*it)[0] == x ? it - shell_.begin() : -1;
 }
 
@@ -46,21 +47,12 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg) : radi
       const double rest = radius * radius - dy * dy - dz * dz;
       half_width_.push_back(rest < 0 ? -1 : static_cast<int>(std::floor(std::sqrt(rest))));
     }
-  for (int k = 0; k <= angular_steps * angular_range + 1; ++k) angular_table_.push_back(std::exp(-double(k) / angular_steps));
+  for (int k = 0; k <= angular_steps * angular_range + 1; ++k)
+    angular_table_.push_back(std::exp(-double(k) / angular_steps));
 }
 
-double FeatureSmoothing::angular(double one_minus_cos) const {
-  // exp(−t) for t = (1 − cos θ)/(1 − cos σ), from a table with linear interpolation (relative
-  // error below 1e−5); beyond t = 20 the weight is below 2e−9 and taken as 0.
-  const double t = std::max(0.0, one_minus_cos * angular_inverse_) * angular_steps;
-  if (t >= angular_steps * angular_range) return 0;
-  const auto k = static_cast<std::size_t>(t);
-  const double f = t - double(k);
-  return angular_table_[k] + f * (angular_table_[k + 1] - angular_table_[k]);
-}
-
-Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double disagreement,
-                              Cursor& cursor) const {
+Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+                              double disagreement, Cursor& cursor) const {
   // Where every scale gave the same normal (a flat face, away from its edges) there is nothing
   // to average out and the neighbours get no say; their share grows with the disagreement
   // between the chosen scale and the finest one, in full from 1°.
@@ -92,7 +84,8 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
         const int d2 = dx * dx + across;
         const Vec3& other = normals[j];
         const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
-        const double w = (d2 == 0 ? 1 : share) * spatial_[static_cast<std::size_t>(d2)] * angular(1 - agreement);
+        const double w =
+            (d2 == 0 ? 1 : share) * spatial_[static_cast<std::size_t>(d2)] * angular(1 - agreement);
         sum[0] += w * other[0], sum[1] += w * other[1], sum[2] += w * other[2];
       }
     }

@@ -20,14 +20,17 @@ class ShellRows {
   explicit ShellRows(const Surface& surface);
   // Index of (x, y, z) in surface.shell(), or −1.
   std::ptrdiff_t find(int x, int y, int z) const;
-  std::pair<std::size_t, std::size_t> row_range(int y, int z) const { return {begin_[row(y, z)], begin_[row(y, z) + 1]}; }
+  std::pair<std::size_t, std::size_t> row_range(int y, int z) const {
+    return {begin_[row(y, z)], begin_[row(y, z) + 1]};
+  }
   const std::vector<std::array<int, 3>>& shell() const { return shell_; }
   int ny() const { return surface_.ny(); }
   int nz() const { return surface_.nz(); }
 
  private:
   std::size_t row(int y, int z) const {
-    return static_cast<std::size_t>(y) + static_cast<std::size_t>(surface_.ny()) * static_cast<std::size_t>(z);
+    return static_cast<std::size_t>(y) +
+           static_cast<std::size_t>(surface_.ny()) * static_cast<std::size_t>(z);
   }
   const Surface& surface_;
   const std::vector<std::array<int, 3>>& shell_;
@@ -60,5 +63,15 @@ class FeatureSmoothing {
   std::vector<int> half_width_;        // by row offset (dz, dy)
   std::vector<double> angular_table_;  // exp(−k / angular_steps)
 };
+
+inline double FeatureSmoothing::angular(double one_minus_cos) const {
+  // exp(−t) for t = (1 − cos θ)/(1 − cos σ), from a table with linear interpolation (relative
+  // error below 1e−5); beyond t = 20 the weight is below 2e−9 and taken as 0.
+  const double t = std::max(0.0, one_minus_cos * angular_inverse_) * angular_steps;
+  if (t >= angular_steps * angular_range) return 0;
+  const auto k = static_cast<std::size_t>(t);
+  const double f = t - double(k);
+  return angular_table_[k] + f * (angular_table_[k + 1] - angular_table_[k]);
+}
 
 }  // namespace voxnorm::detail

@@ -1,8 +1,10 @@
 // The shell-row lookups and the feature-preserving smoothing that `default` applies last.
+#include "normals/smoothing.hpp"
+
+#include <algorithm>
 #include <cmath>
 #include <random>
 
-#include "normals/smoothing.hpp"
 #include "test_support.hpp"
 #include "voxnorm/evaluation.hpp"
 #include "voxnorm/shapes.hpp"
@@ -19,8 +21,9 @@ VoxelGrid box(int n, int lo, int hi) {
 }
 
 TEST(ShellRows, FindsEveryShellVoxelAndNothingElse) {
-  const VoxelGrid sphere = digitize([](const Vec3& p) { return std::hypot(p[0] - 9.2, p[1] - 8.7, p[2] - 9.4) - 7; },
-                                    19, 18, 20, [](int, int, int) { return std::uint8_t{1}; });
+  const VoxelGrid sphere =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 9.2, p[1] - 8.7, p[2] - 9.4) - 7; }, 19, 18, 20,
+               [](int, int, int) { return std::uint8_t{1}; });
   const Surface surface(sphere, ShellPolicy::shell26);
   const detail::ShellRows rows(surface);
   for (std::size_t i = 0; i < surface.shell().size(); ++i) {
@@ -40,7 +43,8 @@ TEST(ShellRows, FindsEveryShellVoxelAndNothingElse) {
 }
 
 // Normals of a cube's shell: each face's own normal, and noise of a few degrees on top.
-std::vector<Vec3> noisy_face_normals(const Surface& surface, int lo, int hi, double noise_deg, std::mt19937& rng) {
+std::vector<Vec3> noisy_face_normals(const Surface& surface, int lo, int hi, double noise_deg,
+                                     std::mt19937& rng) {
   std::normal_distribution<double> g(0, noise_deg * M_PI / 180);
   std::vector<Vec3> normals;
   for (const auto& p : surface.shell()) {
@@ -87,7 +91,8 @@ TEST(FeatureSmoothing, LeavesAVoxelAloneWhenItsScalesAgreed) {
   const std::vector<Vec3> normals = noisy_face_normals(surface, 2, 10, 5.0, rng);
   const detail::FeatureSmoothing smoothing(3.54, detail::feature_angle_deg);
   detail::FeatureSmoothing::Cursor cursor;
-  for (std::size_t i = 0; i < normals.size(); ++i) EXPECT_EQ(smoothing.smooth(rows, normals, i, 0.0, cursor), normals[i]);
+  for (std::size_t i = 0; i < normals.size(); ++i)
+    EXPECT_EQ(smoothing.smooth(rows, normals, i, 0.0, cursor), normals[i]);
 }
 
 // A 3-voxel wall seen along its normal: the middle layer is symmetric about itself, so the
@@ -110,6 +115,42 @@ TEST(Evaluation, VoxelsInTheMiddleOfAWallAreScoredWithoutSign) {
     middle += z == 3;
   }
   EXPECT_GT(middle, 0u);  // the rim of the middle layer is in the 26-shell
+}
+
+// A sphere scored against its outward normal has no voxel whose cells contradict the truth;
+// scored against the inward one, every voxel does, and every flip of the (outward) estimate is
+// counted among them.
+TEST(Evaluation, CountsTheFlipsWhereTheVoxelsContradictTheTruth) {
+  const VoxelGrid ball =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 9.2, p[1] - 8.9, p[2] - 9.1) - 7; }, 19, 19, 19,
+               [](int, int, int) { return std::uint8_t{1}; });
+  auto outward = [](const Vec3& p) {
+    const Vec3 d{p[0] - 9.2, p[1] - 8.9, p[2] - 9.1};
+    const double l = std::hypot(d[0], d[1], d[2]);
+    return Vec3{d[0] / l, d[1] / l, d[2] / l};
+  };
+  TruthShape right{"right", "right", ball, outward, false, {}};
+  TruthShape inverted{"inverted",
+                      "inverted",
+                      ball,
+                      [&](const Vec3& p) {
+                        const Vec3 n = outward(p);
+                        return Vec3{-n[0], -n[1], -n[2]};
+                      },
+                      false,
+                      {}};
+  const std::vector<bool> none = voxels_contradict_truth(right), all = voxels_contradict_truth(inverted);
+  ASSERT_FALSE(none.empty());
+  EXPECT_EQ(std::count(none.begin(), none.end(), true), 0);
+  EXPECT_EQ(std::count(all.begin(), all.end(), true), static_cast<std::ptrdiff_t>(all.size()));
+  const NormalMethod methods[] = {NormalMethod::best};
+  const auto rows = evaluate({right, inverted}, methods, 3.54);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].contradicted, 0u);
+  EXPECT_EQ(rows[0].raw.flips, 0u);
+  EXPECT_EQ(rows[1].contradicted, all.size());
+  EXPECT_EQ(rows[1].raw.flips, all.size());
+  EXPECT_EQ(rows[1].contradicted_flips, all.size());
 }
 
 }  // namespace

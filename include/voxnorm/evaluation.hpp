@@ -40,6 +40,12 @@ ErrorStats error_stats(std::vector<double> errors_deg);
 // is in the exact middle of its digitized wall along the truth (the line through its centre
 // leaves the solid at the same distance both ways).
 std::vector<bool> scored_without_sign(const TruthShape& shape, ShellPolicy shell = ShellPolicy::shell26);
+// Which of the shape's evaluated voxels have cells that contradict the truth: the line through the
+// voxel's centre leaves the solid at least one voxel sooner against the truth than along it, so
+// the voxels put the nearer outside on the other side. On a voxelized mesh this happens where the
+// nearest triangle belongs to another part of the surface than the one the voxel touches (a thin
+// slot, a sharp edge); an estimator that reads only the voxels points the other way there.
+std::vector<bool> voxels_contradict_truth(const TruthShape& shape, ShellPolicy shell = ShellPolicy::shell26);
 // Angular errors (degrees) of `options` on a shape's evaluated voxels; with `table`, of the
 // snapped direction. `oracle` measures the true normal itself (snapped: the table's floor).
 std::vector<double> shape_errors(const TruthShape& shape, const NormalOptions& options,
@@ -64,9 +70,13 @@ struct EvaluationRow {
   std::string method, family;
   ErrorStats raw, ra2, ts;
   double ra2_floor = 0, ts_floor = 0;  // mean error of snapping the true normal itself
+  // Voxels whose cells contradict the truth (voxels_contradict_truth), and how many of raw.flips
+  // are among them.
+  std::size_t contradicted = 0, contradicted_flips = 0;
 };
 // Evaluates every method on every shape, pooling the voxels of shapes of the same family.
-std::vector<EvaluationRow> evaluate(const std::vector<TruthShape>& shapes, std::span<const NormalMethod> methods,
-                                    double radius, ShellPolicy shell = ShellPolicy::shell26);
+std::vector<EvaluationRow> evaluate(const std::vector<TruthShape>& shapes,
+                                    std::span<const NormalMethod> methods, double radius,
+                                    ShellPolicy shell = ShellPolicy::shell26);
 
 }  // namespace voxnorm

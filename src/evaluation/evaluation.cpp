@@ -41,7 +41,9 @@ Matrix random_rotation(std::mt19937& rng) {
 struct Placed {
   Matrix rotation;
   Vec3 centre;
-  Vec3 local(const Vec3& p) const { return mul_transposed(rotation, {p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]}); }
+  Vec3 local(const Vec3& p) const {
+    return mul_transposed(rotation, {p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]});
+  }
   Vec3 world_direction(const Vec3& d) const { return mul(rotation, d); }
 };
 
@@ -52,15 +54,18 @@ TruthShape make(const std::string& family, const std::string& name, int size, co
   s.name = name;
   s.grid = digitize([&](const Vec3& p) { return local_sdf(placed.local(p)); }, size, size, size,
                     [](int, int, int) { return std::uint8_t{1}; });
-  s.truth = [placed, local_normal](const Vec3& p) { return placed.world_direction(unit(local_normal(placed.local(p)))); };
+  s.truth = [placed, local_normal](const Vec3& p) {
+    return placed.world_direction(unit(local_normal(placed.local(p))));
+  };
   return s;
 }
 
 }  // namespace
 
 double angle_degrees(const Vec3& a, const Vec3& b) {
-  const double d = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) /
-                   (std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) * std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]));
+  const double d =
+      (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) *
+                                                   std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]));
   return std::acos(std::clamp(d, -1.0, 1.0)) * 180.0 / M_PI;
 }
 
@@ -72,12 +77,14 @@ std::vector<TruthShape> standard_shapes(bool fast) {
     return Placed{rotate ? random_rotation(rng) : Matrix{1, 0, 0, 0, 1, 0, 0, 0, 1},
                   {size / 2.0 + offset(rng), size / 2.0 + offset(rng), size / 2.0 + offset(rng)}};
   };
-  const std::vector<double> sphere_radii = fast ? std::vector<double>{10} : std::vector<double>{6, 8, 10, 16, 24, 40};
+  const std::vector<double> sphere_radii =
+      fast ? std::vector<double>{10} : std::vector<double>{6, 8, 10, 16, 24, 40};
   for (double R : sphere_radii) {
     const int size = static_cast<int>(2 * R) + 10;
-    shapes.push_back(make("sphere", "sphere R" + std::to_string(int(R)), size, placed_in(size, false),
-                          [R](const Vec3& q) { return std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]) - R; },
-                          [](const Vec3& q) { return q; }));
+    shapes.push_back(make(
+        "sphere", "sphere R" + std::to_string(int(R)), size, placed_in(size, false),
+        [R](const Vec3& q) { return std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]) - R; },
+        [](const Vec3& q) { return q; }));
   }
   const std::vector<double> minor_radii = fast ? std::vector<double>{4, 6} : std::vector<double>{4, 6, 8, 12};
   for (double a : minor_radii) {
@@ -87,30 +94,32 @@ std::vector<TruthShape> standard_shapes(bool fast) {
       const double rho = std::hypot(q[0], q[1]);
       return rho > 0 ? Vec3{major * q[0] / rho, major * q[1] / rho, 0} : Vec3{major, 0, 0};
     };
-    shapes.push_back(make("torus", "torus a" + std::to_string(int(a)), size, placed_in(size, true),
-                          [a, ring](const Vec3& q) {
-                            const Vec3 c = ring(q);
-                            return std::hypot(q[0] - c[0], q[1] - c[1], q[2] - c[2]) - a;
-                          },
-                          [ring](const Vec3& q) {
-                            const Vec3 c = ring(q);
-                            return Vec3{q[0] - c[0], q[1] - c[1], q[2] - c[2]};
-                          }));
+    shapes.push_back(make(
+        "torus", "torus a" + std::to_string(int(a)), size, placed_in(size, true),
+        [a, ring](const Vec3& q) {
+          const Vec3 c = ring(q);
+          return std::hypot(q[0] - c[0], q[1] - c[1], q[2] - c[2]) - a;
+        },
+        [ring](const Vec3& q) {
+          const Vec3 c = ring(q);
+          return Vec3{q[0] - c[0], q[1] - c[1], q[2] - c[2]};
+        }));
   }
   const std::vector<double> ellipsoid_sizes = fast ? std::vector<double>{14} : std::vector<double>{14, 24};
   for (double s : ellipsoid_sizes) {
     const Vec3 axes{s, 0.7 * s, 0.45 * s};
     const int size = static_cast<int>(2 * s) + 10;
-    shapes.push_back(make("ellipsoid", "ellipsoid " + std::to_string(int(s)), size, placed_in(size, true),
-                          [axes](const Vec3& q) {
-                            // Scaled so that it is a distance near the surface (the sign is what counts).
-                            const double k = std::sqrt(q[0] * q[0] / (axes[0] * axes[0]) + q[1] * q[1] / (axes[1] * axes[1]) +
-                                                       q[2] * q[2] / (axes[2] * axes[2]));
-                            return (k - 1) * axes[2];
-                          },
-                          [axes](const Vec3& q) {  // the implicit gradient at the voxel centre
-                            return Vec3{q[0] / (axes[0] * axes[0]), q[1] / (axes[1] * axes[1]), q[2] / (axes[2] * axes[2])};
-                          }));
+    shapes.push_back(make(
+        "ellipsoid", "ellipsoid " + std::to_string(int(s)), size, placed_in(size, true),
+        [axes](const Vec3& q) {
+          // Scaled so that it is a distance near the surface (the sign is what counts).
+          const double k = std::sqrt(q[0] * q[0] / (axes[0] * axes[0]) + q[1] * q[1] / (axes[1] * axes[1]) +
+                                     q[2] * q[2] / (axes[2] * axes[2]));
+          return (k - 1) * axes[2];
+        },
+        [axes](const Vec3& q) {  // the implicit gradient at the voxel centre
+          return Vec3{q[0] / (axes[0] * axes[0]), q[1] / (axes[1] * axes[1]), q[2] / (axes[2] * axes[2])};
+        }));
   }
   // 1-voxel plates (sign-agnostic): axis-aligned, so the digitization is one layer thick.
   {
@@ -130,20 +139,23 @@ std::vector<TruthShape> standard_shapes(bool fast) {
     const double outer = 14, inner = outer - t;
     const int size = static_cast<int>(2 * outer) + 10;
     const Placed placed = placed_in(size, true);
-    shapes.push_back(make("bowl", "bowl t" + std::to_string(int(t)), size, placed,
-                          [outer, inner](const Vec3& q) {
-                            const double r = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
-                            return std::max({r - outer, inner - r, q[2]});
-                          },
-                          [outer, inner](const Vec3& q) {
-                            const double r = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
-                            const double to_outer = outer - r, to_inner = r - inner, to_rim = -q[2];
-                            if (to_rim <= to_outer && to_rim <= to_inner) return Vec3{0, 0, 1};
-                            return to_outer <= to_inner ? q : Vec3{-q[0], -q[1], -q[2]};
-                          }));
+    shapes.push_back(make(
+        "bowl", "bowl t" + std::to_string(int(t)), size, placed,
+        [outer, inner](const Vec3& q) {
+          const double r = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+          return std::max({r - outer, inner - r, q[2]});
+        },
+        [outer, inner](const Vec3& q) {
+          const double r = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+          const double to_outer = outer - r, to_inner = r - inner, to_rim = -q[2];
+          if (to_rim <= to_outer && to_rim <= to_inner) return Vec3{0, 0, 1};
+          return to_outer <= to_inner ? q : Vec3{-q[0], -q[1], -q[2]};
+        }));
     // The rim is a sharp edge with no single true normal (like the cube's edges): the family
     // measures the shell, so voxels within 3 cells of the rim plane are left out.
-    shapes.back().include = [placed](int x, int y, int z) { return placed.local({x + 0.5, y + 0.5, z + 0.5})[2] < -3; };
+    shapes.back().include = [placed](int x, int y, int z) {
+      return placed.local({x + 0.5, y + 0.5, z + 0.5})[2] < -3;
+    };
   }
   // A cube, axis-aligned: face interiors, edges (to the edge bisector) and corners (to the corner
   // bisector) are reported as separate families.
@@ -208,7 +220,7 @@ namespace {
 // The estimates and truths of one shape's evaluated voxels, computed once.
 struct ShapeNormals {
   std::vector<Vec3> estimates, truths;
-  std::vector<bool> sign_agnostic;
+  std::vector<bool> sign_agnostic, contradicted;
 };
 
 // Distance from p along the unit direction u to where the line leaves the inside cells (solid or
@@ -228,8 +240,8 @@ double exit_distance(const Surface& surface, const Vec3& p, const Vec3& u, doubl
     }
   }
   auto inside = [&surface](const int* c) {
-    return c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[0] < surface.nx() && c[1] < surface.ny() && c[2] < surface.nz() &&
-           surface.inside(c[0], c[1], c[2]);
+    return c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[0] < surface.nx() && c[1] < surface.ny() &&
+           c[2] < surface.nz() && surface.inside(c[0], c[1], c[2]);
   };
   double t = 0;
   while (t < limit) {
@@ -263,6 +275,15 @@ bool open_both_ways(const Surface& surface, const std::array<int, 3>& v, const V
   return ahead < limit && std::abs(ahead - behind) < 1e-9;
 }
 
+// See voxels_contradict_truth.
+bool contradicts(const Surface& surface, const std::array<int, 3>& v, const Vec3& n) {
+  constexpr double limit = 8;
+  const Vec3 centre{v[0] + 0.5, v[1] + 0.5, v[2] + 0.5};
+  const double ahead = exit_distance(surface, centre, n, limit);
+  const double behind = exit_distance(surface, centre, {-n[0], -n[1], -n[2]}, limit);
+  return ahead - behind >= 1;
+}
+
 std::vector<std::array<int, 3>> evaluated_voxels(const TruthShape& shape, const Surface& surface) {
   std::vector<std::array<int, 3>> voxels;
   for (const auto& p : surface.shell())
@@ -277,6 +298,7 @@ ShapeNormals shape_normals(const TruthShape& shape, const NormalOptions& options
   for (const auto& v : voxels) {
     r.truths.push_back(shape.truth({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5}));
     r.sign_agnostic.push_back(shape.sign_agnostic || open_both_ways(surface, v, r.truths.back()));
+    r.contradicted.push_back(!r.sign_agnostic.back() && contradicts(surface, v, r.truths.back()));
   }
   r.estimates = oracle ? r.truths : estimate_normals(surface, voxels, options);
   return r;
@@ -300,17 +322,29 @@ std::vector<bool> scored_without_sign(const TruthShape& shape, ShellPolicy shell
   const Surface surface(shape.grid, shell);
   std::vector<bool> out;
   for (const auto& v : evaluated_voxels(shape, surface))
-    out.push_back(shape.sign_agnostic || open_both_ways(surface, v, shape.truth({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5})));
+    out.push_back(shape.sign_agnostic ||
+                  open_both_ways(surface, v, shape.truth({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5})));
   return out;
 }
 
-std::vector<double> shape_errors(const TruthShape& shape, const NormalOptions& options, const NormalTable* table,
-                                 bool oracle) {
+std::vector<bool> voxels_contradict_truth(const TruthShape& shape, ShellPolicy shell) {
+  const Surface surface(shape.grid, shell);
+  std::vector<bool> out;
+  for (const auto& v : evaluated_voxels(shape, surface)) {
+    const Vec3 truth = shape.truth({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5});
+    out.push_back(!shape.sign_agnostic && !open_both_ways(surface, v, truth) &&
+                  contradicts(surface, v, truth));
+  }
+  return out;
+}
+
+std::vector<double> shape_errors(const TruthShape& shape, const NormalOptions& options,
+                                 const NormalTable* table, bool oracle) {
   return errors_of(shape_normals(shape, options, oracle), table);
 }
 
-std::vector<EvaluationRow> evaluate(const std::vector<TruthShape>& shapes, std::span<const NormalMethod> methods,
-                                    double radius, ShellPolicy shell) {
+std::vector<EvaluationRow> evaluate(const std::vector<TruthShape>& shapes,
+                                    std::span<const NormalMethod> methods, double radius, ShellPolicy shell) {
   std::vector<std::string> families;
   for (const TruthShape& s : shapes)
     if (std::find(families.begin(), families.end(), s.family) == families.end()) families.push_back(s.family);
@@ -322,11 +356,18 @@ std::vector<EvaluationRow> evaluate(const std::vector<TruthShape>& shapes, std::
     options.shell = shell;
     for (const std::string& family : families) {
       std::vector<double> raw, ra2, ts, ra2_floor, ts_floor;
+      std::size_t contradicted = 0, contradicted_flips = 0;
       for (const TruthShape& s : shapes) {
         if (s.family != family) continue;
-        auto append = [](std::vector<double>& to, const std::vector<double>& from) { to.insert(to.end(), from.begin(), from.end()); };
-        const ShapeNormals estimated = shape_normals(s, options, false), oracle = shape_normals(s, options, true);
-        append(raw, errors_of(estimated, nullptr));
+        auto append = [](std::vector<double>& to, const std::vector<double>& from) {
+          to.insert(to.end(), from.begin(), from.end());
+        };
+        const ShapeNormals estimated = shape_normals(s, options, false),
+                           oracle = shape_normals(s, options, true);
+        const std::vector<double> errors = errors_of(estimated, nullptr);
+        for (std::size_t i = 0; i < errors.size(); ++i)
+          if (estimated.contradicted[i]) ++contradicted, contradicted_flips += errors[i] > 90;
+        append(raw, errors);
         append(ra2, errors_of(estimated, &NormalTable::red_alert_2()));
         append(ts, errors_of(estimated, &NormalTable::tiberian_sun()));
         append(ra2_floor, errors_of(oracle, &NormalTable::red_alert_2()));
@@ -340,6 +381,8 @@ std::vector<EvaluationRow> evaluate(const std::vector<TruthShape>& shapes, std::
       row.ts = error_stats(std::move(ts));
       row.ra2_floor = error_stats(std::move(ra2_floor)).mean;
       row.ts_floor = error_stats(std::move(ts_floor)).mean;
+      row.contradicted = contradicted;
+      row.contradicted_flips = contradicted_flips;
       rows.push_back(std::move(row));
     }
   }

@@ -95,6 +95,26 @@ TEST(FeatureSmoothing, LeavesAVoxelAloneWhenItsScalesAgreed) {
     EXPECT_EQ(smoothing.smooth(rows, normals, i, 0.0, cursor), normals[i]);
 }
 
+// Next to a cube's edge the moments lean toward it (16°, 7° and 4° at 1, 2 and 3 cells before the
+// refit); the plane of the face's own shell voxels does not, so the face normal comes out exact.
+TEST(FeatureRefit, FaceVoxelsNextToACubeEdgeGetTheFaceNormal) {
+  VoxelGrid cube(24, 24, 24);
+  for (int z = 2; z < 22; ++z)
+    for (int y = 2; y < 22; ++y)
+      for (int x = 2; x < 22; ++x) cube.set(x, y, z, {1, 0});
+  const Surface surface(cube, ShellPolicy::shell26);
+  const std::vector<Vec3> normals = estimate_normals(surface, surface.shell(), NormalOptions{});
+  std::size_t checked = 0;
+  for (std::size_t i = 0; i < normals.size(); ++i) {
+    const auto& v = surface.shell()[i];
+    const int from_edge = v[0] - 2;  // top face, by distance from the x = 2 edge, away from the others
+    if (v[2] != 21 || v[1] < 8 || v[1] > 15 || from_edge < 1 || from_edge > 3) continue;
+    EXPECT_LT(angle_degrees(normals[i], {0, 0, 1}), 1e-6) << "cells from the edge " << from_edge;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3u * 8u);
+}
+
 // A 3-voxel wall seen along its normal: the middle layer is symmetric about itself, so the
 // evaluation scores it without the sign; the outer layers keep their sign.
 TEST(Evaluation, VoxelsInTheMiddleOfAWallAreScoredWithoutSign) {

@@ -244,12 +244,19 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   // and the smoothing only has to even out the voxel noise between neighbours.
   const detail::FeatureSmoothing smoothing(std::min(options.radius, detail::smoothing_radius),
                                            detail::feature_angle_deg);
+  // Then the voxels next to an edge are refitted to the plane of their own face.
   std::vector<Vec3> normals(voxels.size());
   detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::Cursor cursor;
+    detail::FeatureSmoothing::FaceSums face;
     for (std::size_t i = begin; i < end; ++i) {
       const auto k = static_cast<std::size_t>(where[i]);
-      normals[i] = k < shell.size() ? smoothing.smooth(rows, first, k, disagreement[k], cursor) : first[k];
+      if (k >= shell.size()) {
+        normals[i] = first[k];
+        continue;
+      }
+      const Vec3 smoothed = smoothing.smooth(rows, first, k, disagreement[k], cursor, &face);
+      normals[i] = detail::near_edge(face) ? detail::refit_to_face(face, smoothed) : smoothed;
     }
   });
   return normals;

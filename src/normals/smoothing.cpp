@@ -11,6 +11,7 @@
 #include <cmath>
 
 #include "common/parallel.hpp"
+#include "estimators.hpp"
 
 namespace voxnorm::detail {
 
@@ -52,14 +53,17 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg) : radi
 }
 
 Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
-                              double disagreement, Cursor& cursor) const {
+                              double disagreement, Cursor& cursor, FaceSums* face) const {
   // Where every scale gave the same normal (a flat face, away from its edges) there is nothing
   // to average out and the neighbours get no say; their share grows with the disagreement
   // between the chosen scale and the finest one, in full from 1°.
   const double share = std::min(1.0, disagreement / full_share_disagreement_);
   const auto& p = rows.shell()[i];
   const Vec3& own = normals[i];
+  if (face) *face = FaceSums{};
   if (share == 0) return own;
+  double smallest_dot = 1;
+  static const double cos_face = std::cos(feature_face_deg * M_PI / 180);
   const int reach = static_cast<int>(std::floor(radius_));
   const int side = 2 * reach + 1;
   const auto& shell = rows.shell();
@@ -84,13 +88,48 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
         const int d2 = dx * dx + across;
         const Vec3& other = normals[j];
         const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
+        if (face) {
+          if (agreement > -0.5) smallest_dot = std::min(smallest_dot, agreement);
+          if (agreement >= cos_face) {
+            const double v = spatial_[static_cast<std::size_t>(d2)];
+            FaceSums& f = *face;
+            f.total += v, ++f.count;
+            f.mean[0] += v * dx, f.mean[1] += v * dy, f.mean[2] += v * dz;
+            f.second[0] += v * dx * dx, f.second[1] += v * dy * dy, f.second[2] += v * dz * dz;
+            f.second[3] += v * dx * dy, f.second[4] += v * dx * dz, f.second[5] += v * dy * dz;
+          }
+        }
         const double w =
             (d2 == 0 ? 1 : share) * spatial_[static_cast<std::size_t>(d2)] * angular(1 - agreement);
         sum[0] += w * other[0], sum[1] += w * other[1], sum[2] += w * other[2];
       }
     }
+  if (face) face->smallest_dot = smallest_dot;
   const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
   return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;
+}
+
+bool near_edge(const FeatureSmoothing::FaceSums& face) {
+  static const double cos_edge = std::cos(feature_edge_deg * M_PI / 180);
+  return face.smallest_dot < cos_edge;
+}
+
+Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed) {
+  static const double cos_turn = std::cos(feature_max_turn_deg * M_PI / 180);
+  if (face.count < feature_min_voxels) return smoothed;
+  double mean[3];
+  for (int a = 0; a < 3; ++a) mean[a] = face.mean[a] / face.total;
+  std::array<double, 9> covariance;
+  const int pairs[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
+  for (int k = 0; k < 6; ++k) {
+    const int a = pairs[k][0], b = pairs[k][1];
+    covariance[3 * a + b] = covariance[3 * b + a] = face.second[k] / face.total - mean[a] * mean[b];
+  }
+  double smallest = 0, middle = 0;
+  Vec3 n = smallest_eigenvector(covariance, &smallest, &middle);
+  if (!(smallest <= feature_planarity * middle)) return smoothed;
+  if (dot(n, smoothed) < 0) n = {-n[0], -n[1], -n[2]};
+  return dot(n, smoothed) >= cos_turn ? n : smoothed;
 }
 
 }  // namespace voxnorm::detail

@@ -52,8 +52,18 @@ class FeatureSmoothing {
     int x = 0, y = -1, z = -1;
     std::vector<std::size_t> first;
   };
+  // The shell voxels of the voxel's own face around it (see FeatureRefit), gathered by smooth()
+  // on the way: centres relative to the voxel, weighted by distance as the smoothing is.
+  struct FaceSums {
+    double total = 0, mean[3] = {0, 0, 0}, second[6] = {0, 0, 0, 0, 0, 0};
+    int count = 0;
+    // The smallest cosine between the voxel's normal and a neighbour's in the ball, leaving out
+    // the other side of a thin part (cosine ≤ −0.5); 1 when the neighbours are not visited
+    // (share 0).
+    double smallest_dot = 1;
+  };
   Vec3 smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double disagreement,
-              Cursor& cursor) const;
+              Cursor& cursor, FaceSums* face = nullptr) const;
 
  private:
   double angular(double one_minus_cos) const;
@@ -63,6 +73,28 @@ class FeatureSmoothing {
   std::vector<int> half_width_;        // by row offset (dz, dy)
   std::vector<double> angular_table_;  // exp(−k / angular_steps)
 };
+
+// Next to a sharp edge the moments, which integrate the solid around the voxel, lean toward the
+// edge by a few degrees for several cells: the ball sees the other face's solid. The shell voxel
+// centres of the voxel's own face are not pulled that way: they lie in the face's digital plane.
+// refit_to_face replaces the normal of a voxel that has an edge nearby (a neighbour in the
+// smoothing ball whose normal is more than feature_edge_deg away, other than the opposite side
+// of a thin part) by the plane through the shell voxels of its own face: the neighbours in the
+// ball whose normals are within feature_face_deg of its own, weighted as the smoothing weighs
+// distance. Both use the normals before smoothing; smooth() gathers them (FaceSums). The plane is used only
+// where those centres are planar (smallest eigenvalue of their covariance at most feature_planarity of the
+// middle one), at least feature_min_voxels of them, and it turns the normal by at most feature_max_turn_deg;
+// elsewhere (curved parts, corners) the smoothed normal stays.
+inline constexpr double feature_edge_deg = 50;
+inline constexpr double feature_face_deg = 25;
+inline constexpr double feature_planarity = 0.1;
+inline constexpr double feature_max_turn_deg = 20;
+inline constexpr int feature_min_voxels = 8;
+
+// Whether a voxel is next to an edge, and its normal refitted to its face's plane (or `smoothed`
+// where the plane is not used).
+bool near_edge(const FeatureSmoothing::FaceSums& face);
+Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed);
 
 inline double FeatureSmoothing::angular(double one_minus_cos) const {
   // exp(−t) for t = (1 − cos θ)/(1 − cos σ), from a table with linear interpolation (relative

@@ -12,7 +12,7 @@ cd "$root"
 if cmake --build "$dir" --target peers_bench >/dev/null 2>&1; then
   {
     echo
-    echo "## Against the peers (\`build/bench/peers_bench --meshes ../shared/data/meshes\`, one run)"
+    echo "## Against the peers (\`build/bench/peers_bench --meshes ../shared/data/meshes\`: 5 interleaved rounds, median per method)"
     "$dir/bench/peers_bench" --meshes "$root/../shared/data/meshes"
   } | tee -a docs/performance.md
 else

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Accuracy on meshes the project was not developed on: 16 closed meshes from the CGAL example data
+# in Debian's libcgal-demo package (CC0, like ../shared/data/meshes), fetched with
+# `apt-get download` into a temporary folder (nothing is kept in the repository), voxelized at
+# 64 voxels like the shared ones, and scored by `voxnorm eval`.
+#   scripts/heldout-meshes.sh [METHODS]     default: default,cubed,gaussian,covariance
+# Exits 0 without scoring (and says so) when the package cannot be downloaded.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+methods=${1:-default,cubed,gaussian,covariance}
+meshes=(anchor armadillo bull bunny00 camel cheese couplingdown dragknob elk femur hand homer joint pig star turbine)
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cd "$work"
+if ! apt-get download libcgal-demo >/dev/null 2>&1; then
+  echo "heldout-meshes.sh: could not download libcgal-demo (no package source?); nothing scored"
+  exit 0
+fi
+dpkg-deb -x libcgal-demo_*.deb deb
+tar xzf deb/usr/share/doc/libcgal-dev/data.tar.gz data/meshes
+mkdir picked
+for m in "${meshes[@]}"; do cp "data/meshes/$m.off" picked/; done
+cli="$root/build/apps/voxnorm/voxnorm"
+[ -x "$cli" ] || cli=$("$root/scripts/build.sh")/apps/voxnorm/voxnorm
+"$cli" eval --methods "$methods" --meshes picked | awk 'NR == 1 || $2 == "mesh"'

@@ -45,16 +45,16 @@ inline constexpr double smoothing_radius = 4.0;
 class FeatureSmoothing {
  public:
   FeatureSmoothing(double radius, double angle_sigma_deg);
-  // The smoothed normal of shell voxel i, from the normals of every shell voxel; `disagreement`
-  // (1 − cos) is between its estimates at the chosen and the finest scale.
   // Per-thread state that makes consecutive voxels of a row cheap (no search per voxel).
-  struct Cursor {
+  // Cursor and FaceSums are written per voxel on the caller's stack: each on cache lines of its
+  // own, so that the writes do not evict what other threads read (false sharing).
+  struct alignas(64) Cursor {
     int x = 0, y = -1, z = -1;
     std::vector<std::size_t> first;
   };
-  // The shell voxels of the voxel's own face around it (see FeatureRefit), gathered by smooth()
+  // The shell voxels of the voxel's own face around it (see refit_to_face), gathered by smooth()
   // on the way: centres relative to the voxel, weighted by distance as the smoothing is.
-  struct FaceSums {
+  struct alignas(64) FaceSums {
     double total = 0, mean[3] = {0, 0, 0}, second[6] = {0, 0, 0, 0, 0, 0};
     int count = 0;
     // The smallest cosine between the voxel's normal and a neighbour's in the ball, leaving out
@@ -62,13 +62,16 @@ class FeatureSmoothing {
     // (share 0).
     double smallest_dot = 1;
   };
+  // The smoothed normal of shell voxel i, from the normals of every shell voxel; `disagreement`
+  // (1 − cos) is between its estimates at the chosen and the finest scale. With `face`, also
+  // the sums refit_to_face needs.
   Vec3 smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double disagreement,
               Cursor& cursor, FaceSums* face = nullptr) const;
 
  private:
   double angular(double one_minus_cos) const;
   static constexpr int angular_steps = 64, angular_range = 20;
-  double radius_, spatial_inverse_, angular_inverse_, full_share_disagreement_;
+  double radius_, spatial_inverse_, angular_inverse_, full_share_disagreement_, cos_face_;
   std::vector<double> spatial_;        // by squared distance
   std::vector<int> half_width_;        // by row offset (dz, dy)
   std::vector<double> angular_table_;  // exp(−k / angular_steps)

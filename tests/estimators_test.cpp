@@ -1,6 +1,8 @@
 // Accuracy of the estimators on the evaluation's ground-truth shapes (fast subset). The bounds
 // are the required column of the accuracy issue where `default` meets it today, and the measured
 // anchors of normal-estimation.md §4 for the others; they guard against regressions.
+#include <algorithm>
+#include <cmath>
 #include <map>
 
 #include "test_support.hpp"
@@ -20,8 +22,8 @@ ErrorStats stats_for(NormalMethod method, const std::string& name, const NormalT
     NormalOptions o;
     o.method = method;
     const ErrorStats st = error_stats(shape_errors(s, o, table));
-    std::printf("%-10s %-16s mean %6.2f  p95 %6.2f  max %6.2f  flips %zu of %zu\n", normal_method_name(method),
-                name.c_str(), st.mean, st.p95, st.max, st.flips, st.count);
+    std::printf("%-10s %-16s mean %6.2f  p95 %6.2f  max %6.2f  flips %zu of %zu\n",
+                normal_method_name(method), name.c_str(), st.mean, st.p95, st.max, st.flips, st.count);
     return st;
   }
   ADD_FAILURE() << "no shape " << name;
@@ -90,7 +92,8 @@ TEST(Estimators, DefaultSnapsCloseToTheFloor) {
       NormalOptions o;
       const double floor = error_stats(shape_errors(s, o, table, true)).mean;
       const double got = error_stats(shape_errors(s, o, table)).mean;
-      std::printf("%s %s: floor %.2f°, default %.2f° (excess %.2f°)\n", table->name(), s.name.c_str(), floor, got, got - floor);
+      std::printf("%s %s: floor %.2f°, default %.2f° (excess %.2f°)\n", table->name(), s.name.c_str(), floor,
+                  got, got - floor);
       EXPECT_LE(got - floor, 0.3) << table->name();  // the required excess over the floor
     }
   }
@@ -108,6 +111,38 @@ TEST(Estimators, BaselinesLandWhereThePrototypesDid) {
   // First-moment methods return nothing useful on a 1-voxel plate; plane fits get it exactly.
   EXPECT_EQ(stats_for(NormalMethod::covariance, "plate 24x24x1").mean, 0.0);
   EXPECT_EQ(stats_for(NormalMethod::pca, "plate 24x24x1").mean, 0.0);
+}
+
+// What `voxnorm normals` writes (recompute_section_normals) is what `voxnorm eval` measures: the
+// snapped estimate_normals of the shell, for every method (for `default` including its smoothing
+// and edge refit, which a per-voxel shortcut once skipped).
+TEST(Estimators, RecomputedNormalsAreTheSnappedEstimates) {
+  Section section;
+  section.grid = digitize(
+      [](const Vec3& p) {
+        const double ball = std::hypot(p[0] - 12.3, p[1] - 11.8, p[2] - 10.1) - 8;
+        const double box =
+            std::max({std::abs(p[0] - 24.5), std::abs(p[1] - 12.2), std::abs(p[2] - 10.4)}) - 6;
+        return std::min(ball, box);
+      },
+      34, 24, 22, [](int, int, int) { return std::uint8_t{1}; });
+  section.normal_type = 4;
+  const Surface surface(section.grid, ShellPolicy::shell26);
+  for (NormalMethod method : all_normal_methods()) {
+    NormalOptions options;
+    options.method = method;
+    const std::vector<Vec3> normals = estimate_normals(surface, surface.shell(), options);
+    Section recomputed = section;
+    const SectionNormalStats stats =
+        recompute_section_normals(recomputed, NormalTable::red_alert_2(), options, false);
+    ASSERT_EQ(stats.recomputed, surface.shell().size());
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < normals.size(); ++i) {
+      const auto& p = surface.shell()[i];
+      differ += recomputed.grid.at(p[0], p[1], p[2]).normal != NormalTable::red_alert_2().nearest(normals[i]);
+    }
+    EXPECT_EQ(differ, 0u) << normal_method_name(method);
+  }
 }
 
 }  // namespace

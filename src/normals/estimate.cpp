@@ -346,16 +346,25 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
     }
   }
 
-  // Estimation and snapping in one pass; every voxel is written by one thread only, and the
-  // estimators read the surface, never the grid.
+  // Estimation and snapping; every voxel is written by one thread only, and the estimators read
+  // the surface, never the grid. `default` smooths and refits between neighbours after its
+  // per-voxel estimates, so it goes through estimate_normals (exactly what `eval` measures); the
+  // single-pass methods estimate and snap in one pass, without a vector of normals.
   std::atomic<std::size_t> changed{0};
-  const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(surface, options, targets);
+  std::vector<Vec3> estimated;
+  std::unique_ptr<detail::Estimator> estimator;
+  if (options.method == NormalMethod::best) {
+    estimated = estimate_normals(surface, targets, options);
+  } else {
+    estimator = detail::make_estimator(surface, options, targets);
+  }
   detail::parallel_for(targets.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::Scratch scratch;  // one per thread: no allocation per voxel
     std::size_t block_changed = 0;
     for (std::size_t i = begin; i < end; ++i) {
       const auto& p = targets[i];
-      const std::uint8_t index = table.nearest(estimator->normal_at(p[0], p[1], p[2], scratch));
+      const Vec3 n = estimator ? estimator->normal_at(p[0], p[1], p[2], scratch) : estimated[i];
+      const std::uint8_t index = table.nearest(n);
       Voxel& v = grid.at(p[0], p[1], p[2]);
       block_changed += index != v.normal;
       v.normal = index;

@@ -449,8 +449,7 @@ class MomentScale {
   // The scale's normal from its moments at (x, y, z).
   // `outside`: the gathered outside cells of the orientation ball (gathered here when empty and
   // `gathered` is false; shared by the scales of one voxel).
-  Vec3 normal_from(const LocalMoments& m, int x, int y, int z, std::vector<Vec3>& outside,
-                   bool& gathered) const {
+  Vec3 normal_from(const LocalMoments& m, int x, int y, int z, OutsideCells& outside, bool& gathered) const {
     const Vec3 moment{-m.first[0], -m.first[1], -m.first[2]};
     const double reliability = std::sqrt(dot(moment, moment)) / flat_moment_;
     const double blend = std::clamp((reliability - 0.2) / 0.4, 0.0, 1.0);

@@ -105,8 +105,8 @@ Vec3 prefer_sky(Vec3 n) {
 }
 
 void gather_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,
-                    std::vector<Vec3>& weighted) {
-  weighted.clear();
+                    OutsideCells& cells) {
+  cells = OutsideCells{};
   if (ball.empty()) return;
   const int reach = static_cast<int>(std::ceil(ball.back().length));  // the ball is sorted by length
   const bool interior = x >= reach && y >= reach && z >= reach && x + reach < surface.nx() &&
@@ -115,26 +115,24 @@ void gather_outside(const Surface& surface, const std::vector<BallOffset>& ball,
     const int px = x + o.dx, py = y + o.dy, pz = z + o.dz;
     if ((interior || in_grid(surface, px, py, pz)) && !surface.outside_cell(px, py, pz)) continue;
     const double w = o.orientation_weight;
-    weighted.push_back({o.dx * w, o.dy * w, o.dz * w});
+    cells.sum[0] += o.dx * w, cells.sum[1] += o.dy * w, cells.sum[2] += o.dz * w;
+    cells.magnitude += o.length * w;
   }
 }
 
-Vec3 orient_by_outside(const std::vector<Vec3>& weighted, Vec3 n) {
-  // Outside cells on each side of the plane, the nearest weighing most (1/|d|³ per unit of
-  // distance from the plane), so that on a thin shell the air the voxel touches outweighs the
-  // larger but farther air on the other side.
-  double front = 0, back = 0;
-  for (const Vec3& w : weighted) {
-    const double side = n[0] * w[0] + n[1] * w[1] + n[2] * w[2];
-    (side > 0 ? front : back) += std::abs(side);
-  }
-  const double scale = std::max(front, back);
-  if (scale == 0 || std::abs(front - back) <= 1e-9 * scale) return prefer_sky(n);
-  return front >= back ? n : Vec3{-n[0], -n[1], -n[2]};
+Vec3 orient_by_outside(const OutsideCells& cells, Vec3 n) {
+  // The outside cells on each side of the plane, each by its distance from the plane weighted
+  // by 1/|d|⁴ (so 1/|d|³ per unit of distance: the nearest weigh most, and on a thin shell the
+  // air the voxel touches outweighs the larger but farther air on the other side). The front
+  // side's total minus the back side's is n·Σw, so the sum of the weighted offsets decides; a
+  // difference within rounding of the cells' total weight is a tie (a wall open on both sides).
+  const double difference = dot(n, cells.sum);
+  if (cells.magnitude == 0 || std::abs(difference) <= 1e-9 * cells.magnitude) return prefer_sky(n);
+  return difference > 0 ? n : Vec3{-n[0], -n[1], -n[2]};
 }
 
 Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,
-                       Vec3 n, std::vector<Vec3>& buffer) {
+                       Vec3 n, OutsideCells& buffer) {
   gather_outside(surface, ball, x, y, z, buffer);
   return orient_by_outside(buffer, n);
 }
@@ -256,7 +254,7 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
         continue;
       }
       const Vec3 smoothed = smoothing.smooth(rows, first, k, disagreement[k], cursor, &face);
-      normals[i] = detail::near_edge(face) ? detail::refit_to_face(face, smoothed) : smoothed;
+      normals[i] = smoothing.near_edge(face) ? detail::refit_to_face(face, smoothed) : smoothed;
     }
   });
   return normals;

@@ -18,9 +18,16 @@
 namespace voxnorm::detail {
 
 // Per-thread working memory, so that no estimator allocates per voxel.
+// The outside cells of an orientation ball around a voxel, summed (gather_outside): Σ w_i and
+// Σ |w_i| of their offsets d_i weighted by 1/|d_i|⁴.
+struct OutsideCells {
+  Vec3 sum{0, 0, 0};
+  double magnitude = 0;
+};
+
 struct Scratch {
   std::vector<int> indices;
-  std::vector<Vec3> outside;  // see gather_outside
+  OutsideCells outside;  // see gather_outside
 };
 
 class Estimator {
@@ -152,15 +159,15 @@ Vec3 prefer_sky(Vec3 n);
 // plane through the voxel that holds more outside cells of the ball wins (a thin wall, open on
 // both sides, falls back to prefer_sky). `buffer`: working memory (gather_outside).
 Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,
-                       Vec3 n, std::vector<Vec3>& buffer);
+                       Vec3 n, OutsideCells& buffer);
 
 // The outside cells of `ball` around (x, y, z) (the flood fill's, plus everything beyond the
-// grid), each as its offset d weighted by 1/|d|⁴: what orient_to_outside weighs, gathered once
-// so that several directions can be oriented against them.
+// grid), each as its offset d weighted by 1/|d|⁴, summed: what orient_to_outside weighs,
+// gathered once so that several directions can be oriented against them.
 void gather_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,
-                    std::vector<Vec3>& weighted);
+                    OutsideCells& cells);
 // orient_to_outside from gathered cells.
-Vec3 orient_by_outside(const std::vector<Vec3>& weighted, Vec3 n);
+Vec3 orient_by_outside(const OutsideCells& cells, Vec3 n);
 
 // For tests: the moments of one `default` scale of standard deviation σ at the voxels (mass,
 // first moment, second moments xx yy zz xy xz yz), summed the given way.

@@ -41,6 +41,7 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg) : radi
   angular_inverse_ = 1 / (1 - std::cos(angle));
   full_share_disagreement_ = 1 - std::cos(M_PI / 180);
   cos_face_ = std::cos(feature_face_deg * M_PI / 180);
+  cos_edge_ = std::cos(feature_edge_deg * M_PI / 180);
   const int reach = static_cast<int>(std::floor(radius));
   for (int d2 = 0; d2 <= 3 * reach * reach; ++d2) spatial_.push_back(std::exp(-d2 * spatial_inverse_));
   // Per row offset (dy, dz): the largest |dx| inside the ball, or −1 when the row misses it.
@@ -53,30 +54,12 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg) : radi
     angular_table_.push_back(std::exp(-double(k) / angular_steps));
 }
 
-Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
-                              double disagreement, Cursor& cursor, FaceSums* face) const {
-  // Where every scale gave the same normal (a flat face, away from its edges) there is nothing
-  // to average out and the neighbours get no say; their share grows with the disagreement
-  // between the chosen scale and the finest one, in full from 1°.
-  const double share = std::min(1.0, disagreement / full_share_disagreement_);
-  const auto& p = rows.shell()[i];
-  const Vec3& own = normals[i];
-  if (face) *face = FaceSums{};
-  if (share == 0) return own;
-  // Gathered in a local and stored once per voxel: the caller's FaceSums lives on its stack, near
-  // what other threads read (measured on the smooth shapes: storing into it in the loop made 2
-  // threads about 25 % slower).
-  FaceSums gathered;
-  const bool want_face = face != nullptr;
+template <typename Visit>
+void FeatureSmoothing::for_neighbours(const ShellRows& rows, const std::array<int, 3>& p, Cursor& cursor,
+                                      bool same_row, Visit visit) const {
   const int reach = static_cast<int>(std::floor(radius_));
   const int side = 2 * reach + 1;
   const auto& shell = rows.shell();
-  // Per neighbouring row, the first shell voxel with x ≥ p.x − reach. Voxels come in shell order,
-  // so along a row these only move forward.
-  const bool same_row = cursor.y == p[1] && cursor.z == p[2] && cursor.x <= p[0];
-  if (!same_row) cursor.first.assign(static_cast<std::size_t>(side * side), 0);
-  cursor.x = p[0], cursor.y = p[1], cursor.z = p[2];
-  Vec3 sum{0, 0, 0};
   for (int dz = -reach; dz <= reach; ++dz)
     for (int dy = -reach; dy <= reach; ++dy) {
       const int y = p[1] + dy, z = p[2] + dz;
@@ -89,34 +72,58 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
       while (k < last && shell[k][0] < p[0] - half) ++k;
       for (std::size_t j = k; j < last && shell[j][0] <= p[0] + half; ++j) {
         const int dx = shell[j][0] - p[0];
-        const int d2 = dx * dx + across;
-        const Vec3& other = normals[j];
-        const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
-        if (want_face) {
-          FaceSums& f = gathered;
-          if (agreement > -0.5) f.smallest_dot = std::min(f.smallest_dot, agreement);
-          if (agreement >= cos_face_) {
-            const double v = spatial_[static_cast<std::size_t>(d2)];
-            f.total += v, ++f.count;
-            f.mean[0] += v * dx, f.mean[1] += v * dy, f.mean[2] += v * dz;
-            f.second[0] += v * dx * dx, f.second[1] += v * dy * dy, f.second[2] += v * dz * dz;
-            f.second[3] += v * dx * dy, f.second[4] += v * dx * dz, f.second[5] += v * dy * dz;
-          }
-        }
-        const double w =
-            (d2 == 0 ? 1 : share) * spatial_[static_cast<std::size_t>(d2)] * angular(1 - agreement);
-        sum[0] += w * other[0], sum[1] += w * other[1], sum[2] += w * other[2];
+        visit(j, dx, dy, dz, dx * dx + across);
       }
     }
-  if (want_face) *face = gathered;
+}
+
+Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+                              double disagreement, Cursor& cursor, FaceSums* face) const {
+  // Where every scale gave the same normal (a flat face, away from its edges) there is nothing
+  // to average out and the neighbours get no say; their share grows with the disagreement
+  // between the chosen scale and the finest one, in full from 1°.
+  const double share = std::min(1.0, disagreement / full_share_disagreement_);
+  const auto& p = rows.shell()[i];
+  const Vec3& own = normals[i];
+  if (face) *face = FaceSums{};
+  if (share == 0) return own;
+  // Per neighbouring row, the first shell voxel with x ≥ p.x − reach. Voxels come in shell order,
+  // so along a row these only move forward.
+  const int reach = static_cast<int>(std::floor(radius_));
+  const bool same_row = cursor.y == p[1] && cursor.z == p[2] && cursor.x <= p[0];
+  if (!same_row) cursor.first.assign(static_cast<std::size_t>((2 * reach + 1) * (2 * reach + 1)), 0);
+  cursor.x = p[0], cursor.y = p[1], cursor.z = p[2];
+  Vec3 sum{0, 0, 0};
+  double smallest_dot = 1;
+  for_neighbours(rows, p, cursor, same_row, [&](std::size_t j, int, int, int, int d2) {
+    const Vec3& other = normals[j];
+    const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
+    if (agreement > -0.5) smallest_dot = std::min(smallest_dot, agreement);
+    const double w = (d2 == 0 ? 1 : share) * spatial_[static_cast<std::size_t>(d2)] * angular(1 - agreement);
+    sum[0] += w * other[0], sum[1] += w * other[1], sum[2] += w * other[2];
+  });
+  if (face) {
+    // Gathered in a local and stored once per voxel: the caller's FaceSums lives on its stack,
+    // near what other threads read (measured on the smooth shapes: storing into it per neighbour
+    // made 2 threads about 25 % slower). Only next to an edge: a second walk over the same rows.
+    FaceSums f;
+    f.smallest_dot = smallest_dot;
+    if (smallest_dot < cos_edge_)
+      for_neighbours(rows, p, cursor, true, [&](std::size_t j, int dx, int dy, int dz, int d2) {
+        if (dot(own, normals[j]) < cos_face_) return;
+        const double v = spatial_[static_cast<std::size_t>(d2)];
+        f.total += v, ++f.count;
+        f.mean[0] += v * dx, f.mean[1] += v * dy, f.mean[2] += v * dz;
+        f.second[0] += v * dx * dx, f.second[1] += v * dy * dy, f.second[2] += v * dz * dz;
+        f.second[3] += v * dx * dy, f.second[4] += v * dx * dz, f.second[5] += v * dy * dz;
+      });
+    *face = f;
+  }
   const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
   return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;
 }
 
-bool near_edge(const FeatureSmoothing::FaceSums& face) {
-  static const double cos_edge = std::cos(feature_edge_deg * M_PI / 180);
-  return face.smallest_dot < cos_edge;
-}
+bool FeatureSmoothing::near_edge(const FaceSums& face) const { return face.smallest_dot < cos_edge_; }
 
 Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed) {
   static const double cos_turn = std::cos(feature_max_turn_deg * M_PI / 180);

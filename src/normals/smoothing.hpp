@@ -67,11 +67,16 @@ class FeatureSmoothing {
   // the sums refit_to_face needs.
   Vec3 smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double disagreement,
               Cursor& cursor, FaceSums* face = nullptr) const;
+  // Whether smooth() found an edge next to the voxel (its FaceSums are then gathered).
+  bool near_edge(const FaceSums& face) const;
 
  private:
   double angular(double one_minus_cos) const;
   static constexpr int angular_steps = 64, angular_range = 20;
-  double radius_, spatial_inverse_, angular_inverse_, full_share_disagreement_, cos_face_;
+  template <typename Visit>
+  void for_neighbours(const ShellRows& rows, const std::array<int, 3>& p, Cursor& cursor, bool same_row,
+                      Visit visit) const;
+  double radius_, spatial_inverse_, angular_inverse_, full_share_disagreement_, cos_face_, cos_edge_;
   std::vector<double> spatial_;        // by squared distance
   std::vector<int> half_width_;        // by row offset (dz, dy)
   std::vector<double> angular_table_;  // exp(−k / angular_steps)
@@ -94,9 +99,7 @@ inline constexpr double feature_planarity = 0.1;
 inline constexpr double feature_max_turn_deg = 20;
 inline constexpr int feature_min_voxels = 8;
 
-// Whether a voxel is next to an edge, and its normal refitted to its face's plane (or `smoothed`
-// where the plane is not used).
-bool near_edge(const FeatureSmoothing::FaceSums& face);
+// A voxel's normal refitted to its face's plane (or `smoothed` where the plane is not used).
 Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed);
 
 inline double FeatureSmoothing::angular(double one_minus_cos) const {

@@ -496,6 +496,90 @@ class MomentScale {
   LargeArray<float> rows_;  // 3 per cell (rows summation)
 };
 
+// The direct sums of up to three scales at once (what MomentScale::sum_directly does for them),
+// with one table per 8 cells of a neighbourhood row that gives every scale's row sums
+// Σ b_k(dx)·(1, dx, dx²) together: a row costs a load and a lookup or two, whatever the count.
+class FusedDirectSums {
+ public:
+  static constexpr std::size_t max_scales = 3;
+
+  FusedDirectSums(const OccupancyBits& bits, const Surface& surface, std::span<const MomentScale* const> scales)
+      : bits_(bits), surface_(surface), count_(scales.size()) {
+    for (std::size_t k = 0; k < count_; ++k) {
+      reach_[k] = scales[k]->reach();
+      reach_max_ = std::max(reach_max_, reach_[k]);
+    }
+    usable_ = count_ > 0 && count_ <= max_scales && reach_max_ <= MomentScale::max_table_reach;
+    if (!usable_) return;
+    const int side = 2 * reach_max_ + 1;
+    for (std::size_t k = 0; k < count_; ++k)
+      for (int d = -reach_max_; d <= reach_max_; ++d)
+        weight_[k].push_back(std::abs(d) <= reach_[k] ? scales[k]->weight(d) : 0.0);
+    tables_.resize(static_cast<std::size_t>((side + 7) / 8));
+    for (std::size_t c = 0; c < tables_.size(); ++c)
+      for (int bits_set = 0; bits_set < 256; ++bits_set) {
+        auto& e = tables_[c][static_cast<std::size_t>(bits_set)];
+        e.fill(0);
+        for (std::size_t k = 0; k < count_; ++k)
+          for (int i = 0; i < 8; ++i) {
+            const int dx = static_cast<int>(8 * c) + i - reach_max_;
+            if (!(bits_set >> i & 1) || std::abs(dx) > reach_[k]) continue;
+            const double w = scales[k]->weight(dx);
+            e[3 * k] += w, e[3 * k + 1] += w * dx, e[3 * k + 2] += w * dx * dx;
+          }
+      }
+  }
+
+  bool usable() const { return usable_; }
+
+  void sum(int x, int y, int z, LocalMoments* out) const {
+    const int reach = reach_max_;
+    const std::uint64_t row_mask = (std::uint64_t{1} << (2 * reach + 1)) - 1;
+    for (std::size_t k = 0; k < count_; ++k) out[k] = LocalMoments{};
+    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
+      double partial[max_scales][6] = {};  // per scale: Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1), wy·dy²·s0
+      for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface_.ny() - 1 - y); ++dy) {
+        const std::uint64_t row = bits_.window(x - reach, y + dy, z + dz) & row_mask;
+        if (!row) continue;
+        std::array<double, 3 * max_scales> sums{};
+        for (std::size_t c = 0; c < tables_.size(); ++c) {
+          const auto& e = tables_[c][(row >> (8 * c)) & 0xFF];
+          for (std::size_t v = 0; v < 3 * max_scales; ++v) sums[v] += e[v];
+        }
+        for (std::size_t k = 0; k < count_; ++k) {
+          const double w = weight_[k][static_cast<std::size_t>(dy + reach)];
+          if (w == 0) continue;
+          const double wd = w * dy, wdd = wd * dy;
+          const double s0 = sums[3 * k], s1 = sums[3 * k + 1], s2 = sums[3 * k + 2];
+          double* p = partial[k];
+          p[0] += w * s0, p[1] += w * s1, p[2] += w * s2, p[3] += wd * s0, p[4] += wd * s1, p[5] += wdd * s0;
+        }
+      }
+      for (std::size_t k = 0; k < count_; ++k) {
+        const double w = weight_[k][static_cast<std::size_t>(dz + reach)];
+        if (w == 0) continue;
+        const double* p = partial[k];
+        const double wd = w * dz, wdd = wd * dz;
+        LocalMoments& m = out[k];
+        m.mass += w * p[0];
+        m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
+        m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
+        m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
+      }
+    }
+  }
+
+ private:
+  const OccupancyBits& bits_;
+  const Surface& surface_;
+  std::size_t count_;
+  int reach_[max_scales] = {};
+  int reach_max_ = 0;
+  bool usable_ = false;
+  std::vector<double> weight_[max_scales];  // b_k(d) for d in [−reach_max, reach_max], 0 past its reach
+  std::vector<std::array<std::array<double, 3 * max_scales>, 256>> tables_;
+};
+
 }  // namespace
 
 // `default`: the moments at three scales, σ = r/2 and 0.7 and 0.5 of it (of 3.54/2 at most, see
@@ -524,6 +608,10 @@ class MultiScaleEstimator : public Estimator {
     for (std::size_t i = 0; i < scales_.size(); ++i)
       for (std::size_t j = 0; j < scales_.size(); ++j)
         agreement_[i][j] = std::cos(std::min(90.0, kappa * (noise_deg[i] + noise_deg[j])) * M_PI / 180);
+    for (const auto& s : scales_)
+      if (s->strategy() == Summation::direct) direct_[direct_count_++] = s.get();
+    if (direct_count_ > 1)
+      fused_ = std::make_unique<FusedDirectSums>(bits_, surface, std::span<const MomentScale* const>(direct_.data(), direct_count_));
   }
 
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
@@ -558,13 +646,13 @@ class MultiScaleEstimator : public Estimator {
   // The moments of every directly summed scale, in one walk over the largest one's
   // neighbourhood (the same sums, in the same order, as MomentScale::direct).
   void direct_moments(int x, int y, int z, std::array<LocalMoments, 3>& m) const {
-    std::array<const MomentScale*, 3> direct;
+    if (direct_count_ == 0) return;
     std::array<LocalMoments, 3> sums;
-    std::size_t count = 0;
-    for (const auto& s : scales_)
-      if (s->strategy() == Summation::direct) direct[count++] = s.get();
-    if (count == 0) return;
-    MomentScale::sum_directly(x, y, z, direct.data(), count, sums.data());
+    if (fused_ && fused_->usable()) {
+      fused_->sum(x, y, z, sums.data());
+    } else {
+      MomentScale::sum_directly(x, y, z, direct_.data(), direct_count_, sums.data());
+    }
     for (std::size_t k = 0, d = 0; k < scales_.size(); ++k)
       if (scales_[k]->strategy() == Summation::direct) m[k] = sums[d++];
   }
@@ -575,6 +663,9 @@ class MultiScaleEstimator : public Estimator {
   const Surface& surface_;
   const OccupancyBits bits_;
   std::vector<std::unique_ptr<MomentScale>> scales_;
+  std::array<const MomentScale*, 3> direct_{};  // the directly summed scales, finest first
+  std::size_t direct_count_ = 0;
+  std::unique_ptr<FusedDirectSums> fused_;
   std::array<std::array<double, 3>, 3> agreement_{};
 };
 

@@ -141,7 +141,8 @@ Vec3 smallest_eigenvector(const std::array<double, 9>& m, double* smallest, doub
   Eigen::Matrix3d a;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) a(r, c) = m[3 * r + c];
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(a);  // eigenvalues ascending
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  solver.computeDirect(a);  // eigenvalues ascending
   const Eigen::Vector3d v = solver.eigenvectors().col(0);
   if (smallest) *smallest = solver.eigenvalues()(0);
   if (middle) *middle = solver.eigenvalues()(1);
@@ -227,17 +228,27 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
                                    const NormalOptions& options) {
   const detail::ShellRows rows(surface);
   const auto& shell = surface.shell();
-  std::vector<std::ptrdiff_t> where(voxels.size());
-  std::vector<std::array<int, 3>> all(shell.begin(), shell.end());
-  for (std::size_t i = 0; i < voxels.size(); ++i) {
-    where[i] = rows.find(voxels[i][0], voxels[i][1], voxels[i][2]);
-    if (where[i] < 0) {
-      where[i] = static_cast<std::ptrdiff_t>(all.size());
-      all.push_back(voxels[i]);
-    }
+  // The first estimates cover the whole shell (the smoothing reads every neighbour's) and any
+  // other requested voxel after it; where[i] is voxel i's place among them. Usually the voxels
+  // are the shell itself.
+  const bool whole_shell = voxels.size() == shell.size() && std::equal(voxels.begin(), voxels.end(), shell.begin());
+  std::vector<std::ptrdiff_t> where;
+  std::vector<std::array<int, 3>> all;
+  if (!whole_shell) {
+    where.resize(voxels.size());
+    detail::parallel_for(voxels.size(), options.threads, 1024, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) where[i] = rows.find(voxels[i][0], voxels[i][1], voxels[i][2]);
+    });
+    all.assign(shell.begin(), shell.end());
+    for (std::size_t i = 0; i < voxels.size(); ++i)
+      if (where[i] < 0) {
+        where[i] = static_cast<std::ptrdiff_t>(all.size());
+        all.push_back(voxels[i]);
+      }
   }
   std::vector<double> disagreement;
-  const std::vector<Vec3> first = estimate_each(surface, all, options, &disagreement);
+  const std::vector<Vec3> first =
+      estimate_each(surface, whole_shell ? std::span<const std::array<int, 3>>(shell) : all, options, &disagreement);
   // The smoothing ball stays small whatever the radius: the largest scale already averages over r,
   // and the smoothing only has to even out the voxel noise between neighbours.
   const detail::FeatureSmoothing smoothing(std::min(options.radius, detail::smoothing_radius),
@@ -248,7 +259,7 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
     detail::FeatureSmoothing::Cursor cursor;
     detail::FeatureSmoothing::FaceSums face;
     for (std::size_t i = begin; i < end; ++i) {
-      const auto k = static_cast<std::size_t>(where[i]);
+      const auto k = whole_shell ? i : static_cast<std::size_t>(where[i]);
       if (k >= shell.size()) {
         normals[i] = first[k];
         continue;

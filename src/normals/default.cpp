@@ -594,7 +594,7 @@ class MultiScaleEstimator : public Estimator {
  public:
   MultiScaleEstimator(const Surface& surface, double radius, Summation summation,
                       std::span<const std::array<int, 3>> voxels, unsigned threads)
-      : surface_(surface), bits_(surface, threads) {
+      : bits_(surface, threads) {
     const double largest = radius / 2;
     std::vector<double> noise_deg;          // per scale
     for (double ratio : {0.5, 0.7, 1.0}) {  // finest first
@@ -660,7 +660,6 @@ class MultiScaleEstimator : public Estimator {
   static constexpr double default_radius = 3.54;  // NormalOptions' default
   static constexpr double noise_at_sigma = 4.5;   // degrees at σ = 1
   static constexpr double kappa = 1.25;
-  const Surface& surface_;
   const OccupancyBits bits_;
   std::vector<std::unique_ptr<MomentScale>> scales_;
   std::array<const MomentScale*, 3> direct_{};  // the directly summed scales, finest first

@@ -16,6 +16,7 @@
 // voxels or small radii the direct sum over the (2H+1)³ support, or the rows path, is faster.
 // All give the same numbers (tests check it). Below σ = 1.5, b is a sampled Gaussian.
 #include <algorithm>
+#include <optional>
 #include <span>
 
 #include "common/memory.hpp"
@@ -153,6 +154,106 @@ class LineSmoother {
   std::vector<double> buffer_, prefix_;
 };
 
+// The moments of up to three scales at (x, y, z), summed directly in one walk over the largest
+// one's neighbourhood. The weight is separable: along each row (fixed dy, dz) the sums
+// Σ b_k(dx)·inside·dxᵏ (k ≤ 2) of every scale come together from one table per 8 cells of the
+// row's occupancy (a row costs a load and a lookup or two, whatever the count); the rows of one
+// dz are summed with their dy factors, then each dz is folded in with its own.
+class DirectSums {
+ public:
+  static constexpr std::size_t max_scales = 3;
+  // The largest reach the tables handle: the neighbourhood row fits one OccupancyBits window.
+  static constexpr int max_reach = (OccupancyBits::window_cells - 1) / 2;
+
+  // One scale's weight b(d), tabulated over [−reach, reach].
+  struct Scale {
+    int reach;
+    const std::vector<double>* weights;
+  };
+
+  DirectSums(const OccupancyBits& bits, const Surface& surface, std::span<const Scale> scales)
+      : bits_(bits), surface_(surface), count_(scales.size()) {
+    for (std::size_t k = 0; k < count_; ++k) {
+      reach_[k] = scales[k].reach;
+      reach_max_ = std::max(reach_max_, reach_[k]);
+    }
+    usable_ = count_ > 0 && count_ <= max_scales && reach_max_ <= max_reach;
+    if (!usable_) return;
+    auto weight = [&](std::size_t k, int d) {
+      return (*scales[k].weights)[static_cast<std::size_t>(d + scales[k].reach)];
+    };
+    const int side = 2 * reach_max_ + 1;
+    for (std::size_t k = 0; k < count_; ++k)
+      for (int d = -reach_max_; d <= reach_max_; ++d)
+        weight_[k].push_back(std::abs(d) <= reach_[k] ? weight(k, d) : 0.0);
+    tables_.resize(static_cast<std::size_t>((side + 7) / 8));
+    for (std::size_t c = 0; c < tables_.size(); ++c)
+      for (int bits_set = 0; bits_set < 256; ++bits_set) {
+        auto& e = tables_[c][static_cast<std::size_t>(bits_set)];
+        e.fill(0);
+        for (std::size_t k = 0; k < count_; ++k)
+          for (int i = 0; i < 8; ++i) {
+            const int dx = static_cast<int>(8 * c) + i - reach_max_;
+            if (!(bits_set >> i & 1) || std::abs(dx) > reach_[k]) continue;
+            const double w = weight(k, dx);
+            e[3 * k] += w, e[3 * k + 1] += w * dx, e[3 * k + 2] += w * dx * dx;
+          }
+      }
+  }
+
+  // False beyond max_reach or max_scales: sum() must not be called then.
+  bool usable() const { return usable_; }
+  // Tables a row reads: the cost of a row (MomentScale's cost model).
+  std::size_t tables() const { return tables_.size(); }
+
+  void sum(int x, int y, int z, LocalMoments* out) const {
+    const int reach = reach_max_;
+    const std::uint64_t row_mask = (std::uint64_t{1} << (2 * reach + 1)) - 1;
+    for (std::size_t k = 0; k < count_; ++k) out[k] = LocalMoments{};
+    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
+      double partial[max_scales][6] = {};  // per scale: Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1), wy·dy²·s0
+      for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface_.ny() - 1 - y); ++dy) {
+        const std::uint64_t row = bits_.window(x - reach, y + dy, z + dz) & row_mask;
+        if (!row) continue;
+        std::array<double, 3 * max_scales> sums{};
+        for (std::size_t c = 0; c < tables_.size(); ++c) {
+          const auto& e = tables_[c][(row >> (8 * c)) & 0xFF];
+          for (std::size_t v = 0; v < 3 * max_scales; ++v) sums[v] += e[v];
+        }
+        for (std::size_t k = 0; k < count_; ++k) {
+          const double w = weight_[k][static_cast<std::size_t>(dy + reach)];
+          if (w == 0) continue;
+          const double wd = w * dy, wdd = wd * dy;
+          const double s0 = sums[3 * k], s1 = sums[3 * k + 1], s2 = sums[3 * k + 2];
+          double* p = partial[k];
+          p[0] += w * s0, p[1] += w * s1, p[2] += w * s2, p[3] += wd * s0, p[4] += wd * s1, p[5] += wdd * s0;
+        }
+      }
+      for (std::size_t k = 0; k < count_; ++k) {
+        const double w = weight_[k][static_cast<std::size_t>(dz + reach)];
+        if (w == 0) continue;
+        const double* p = partial[k];
+        const double wd = w * dz, wdd = wd * dz;
+        LocalMoments& m = out[k];
+        m.mass += w * p[0];
+        m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
+        m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
+        m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
+      }
+    }
+  }
+
+ private:
+  const OccupancyBits& bits_;
+  const Surface& surface_;
+  std::size_t count_;
+  int reach_[max_scales] = {};
+  int reach_max_ = 0;
+  bool usable_ = false;
+  std::vector<double> weight_[max_scales];  // b_k(d) for d in [−reach_max, reach_max], 0 past its reach
+  std::vector<std::array<std::array<double, 3 * max_scales>, 256>> tables_;
+};
+
 // The moments of one scale: the weight w(d) = b(dx)·b(dy)·b(dz) of standard deviation σ, summed
 // directly, by rows or over the whole grid (whichever the cost model finds cheapest).
 class MomentScale {
@@ -161,7 +262,7 @@ class MomentScale {
   // `bits`: the surface's occupancy, shared by the scales (read by the direct sums).
   MomentScale(const Surface& surface, const OccupancyBits& bits, double sigma, double orientation_radius,
               Summation summation, std::span<const std::array<int, 3>> voxels, unsigned threads)
-      : surface_(surface), bits_(bits) {
+      : surface_(surface) {
     if (sigma < small_sigma) {
       // Few boxes of half-width 0 or 1 are a poor bell at this size: a sampled Gaussian over
       // ±2.5σ (at most 9 cells a side), summed directly or by rows (not over the whole grid,
@@ -189,7 +290,8 @@ class MomentScale {
       if (k < 0) half += -k * weight(k);
     }
     flat_moment_ = half * total * total;
-    build_tables();
+    const DirectSums::Scale self[] = {{reach_, &weights_}};
+    own_sums_.emplace(bits, surface, self);
     orientation_ball_ = ball_offsets(std::min(orientation_radius, 4.0));
 
     // Cost of each way of summing, in units of one neighbourhood cell visited by the direct sum
@@ -199,9 +301,9 @@ class MomentScale {
     const double targets = double(voxels.size());
     const double side = 2.0 * reach_ + 1;
     const double rows_y = std::min(side, double(surface.ny())), rows_z = std::min(side, double(surface.nz()));
-    const double direct_cost = tables_.empty()
+    const double direct_cost = !own_sums_->usable()
                                    ? targets * side * side * std::min(side, double(surface.nx()))
-                                   : targets * rows_y * rows_z * (0.7 + 1.1 * double(tables_.size()));
+                                   : targets * rows_y * rows_z * (0.7 + 1.1 * double(own_sums_->tables()));
     const double rows_cost = cells * 20 + targets * rows_y * rows_z * 4;
     const double grid_cost = cells * grid_cost_per_cell;
     const bool grid_fits =
@@ -217,63 +319,10 @@ class MomentScale {
   }
 
   LocalMoments direct(int x, int y, int z) const {
+    if (!own_sums_->usable()) return direct_by_cells(x, y, z);
     LocalMoments m;
-    const MomentScale* self = this;
-    sum_directly(x, y, z, &self, 1, &m);
+    own_sums_->sum(x, y, z, &m);
     return m;
-  }
-
-  // The largest reach the table-driven direct sums handle: the neighbourhood row fits one
-  // OccupancyBits window.
-  static constexpr int max_table_reach = (OccupancyBits::window_cells - 1) / 2;
-
-  // The moments of `count` scales at (x, y, z), summed directly in one walk over the largest
-  // one's neighbourhood. The weight is separable: along each row (fixed dy, dz) the sums
-  // Σ b(dx)·inside·dxᵏ (k ≤ 2) come from tables indexed by 8 cells of occupancy at a time; the
-  // rows of one dz are summed with their dy factors, then each dz is folded in with its own.
-  static void sum_directly(int x, int y, int z, const MomentScale* const* scales, std::size_t count,
-                           LocalMoments* out) {
-    const MomentScale& first = *scales[0];
-    const Surface& surface = first.surface_;
-    int reach = 0;
-    for (std::size_t k = 0; k < count; ++k) reach = std::max(reach, scales[k]->reach_);
-    if (reach > max_table_reach) {
-      for (std::size_t k = 0; k < count; ++k) out[k] = scales[k]->direct_by_cells(x, y, z);
-      return;
-    }
-    const std::uint64_t row_mask = (std::uint64_t{1} << (2 * reach + 1)) - 1;
-    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface.nz() - 1 - z); ++dz) {
-      double partial[3][6] = {};  // per scale: Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1), wy·dy²·s0
-      for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface.ny() - 1 - y); ++dy) {
-        const std::uint64_t row = first.bits_.window(x - reach, y + dy, z + dz) & row_mask;
-        if (!row) continue;
-        for (std::size_t k = 0; k < count; ++k) {
-          const MomentScale& s = *scales[k];
-          const int r = s.reach_;
-          if (std::abs(dy) > r || std::abs(dz) > r) continue;
-          const std::uint64_t cells = row >> (reach - r);
-          double s0 = 0, s1 = 0, s2 = 0;
-          for (std::size_t c = 0; c < s.tables_.size(); ++c) {
-            const auto& e = s.tables_[c][(cells >> (8 * c)) & 0xFF];
-            s0 += e[0], s1 += e[1], s2 += e[2];
-          }
-          const double w = s.weight(dy), wd = w * dy, wdd = wd * dy;
-          double* p = partial[k];
-          p[0] += w * s0, p[1] += w * s1, p[2] += w * s2, p[3] += wd * s0, p[4] += wd * s1, p[5] += wdd * s0;
-        }
-      }
-      for (std::size_t k = 0; k < count; ++k) {
-        const MomentScale& s = *scales[k];
-        if (std::abs(dz) > s.reach_) continue;
-        const double* p = partial[k];
-        const double w = s.weight(dz), wd = w * dz, wdd = wd * dz;
-        LocalMoments& m = out[k];
-        m.mass += w * p[0];
-        m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
-        m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
-        m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
-      }
-    }
   }
 
   // The direct sum cell by cell, for reaches beyond the tables' (only ever chosen when the
@@ -360,6 +409,7 @@ class MomentScale {
   }
 
   double weight(int k) const { return weights_[static_cast<std::size_t>(k + reach_)]; }
+  const std::vector<double>& weights() const { return weights_; }  // b over [−reach, reach]
   int reach() const { return reach_; }
   Summation strategy() const { return strategy_; }
 
@@ -367,24 +417,6 @@ class MomentScale {
   std::size_t index(int x, int y, int z) const {
     return static_cast<std::size_t>(x) +
            static_cast<std::size_t>(surface_.nx()) * (y + static_cast<std::size_t>(surface_.ny()) * z);
-  }
-
-  // tables_[c][bits] = Σ b(dx)·(1, dx, dx²) over the set bits i of `bits`, dx = 8c + i − reach
-  // (cells past the reach weigh nothing).
-  void build_tables() {
-    if (reach_ > max_table_reach) return;
-    tables_.resize(static_cast<std::size_t>((2 * reach_ + 1 + 7) / 8));
-    for (std::size_t c = 0; c < tables_.size(); ++c)
-      for (int bits = 0; bits < 256; ++bits) {
-        double s0 = 0, s1 = 0, s2 = 0;
-        for (int i = 0; i < 8; ++i) {
-          const int dx = static_cast<int>(8 * c) + i - reach_;
-          if (!(bits >> i & 1) || dx > reach_) continue;
-          const double w = weight(dx);
-          s0 += w, s1 += w * dx, s2 += w * dx * dx;
-        }
-        tables_[c][static_cast<std::size_t>(bits)] = {s0, s1, s2};
-      }
   }
 
   // The ten sums Σ_p w(p − c)·inside(p)·P(p) for P = xᵃ·yᵇ·zᶜ, (a, b, c) in the order of
@@ -483,101 +515,16 @@ class MomentScale {
 
  private:
   const Surface& surface_;
-  const OccupancyBits& bits_;
-  std::vector<std::array<std::array<double, 3>, 256>> tables_;  // direct sums, see build_tables
   std::vector<int> boxes_;
   int reach_ = 0;
   std::vector<double> weights_;
+  std::optional<DirectSums> own_sums_;  // the direct path's tables
   double flat_moment_ = 0;
   std::vector<BallOffset> orientation_ball_;
   Summation strategy_ = Summation::direct;
   std::vector<int> slot_;  // per cell: its index among the targets, or −1
   std::vector<std::array<double, 10>> target_fields_;
   LargeArray<float> rows_;  // 3 per cell (rows summation)
-};
-
-// The direct sums of up to three scales at once (what MomentScale::sum_directly does for them),
-// with one table per 8 cells of a neighbourhood row that gives every scale's row sums
-// Σ b_k(dx)·(1, dx, dx²) together: a row costs a load and a lookup or two, whatever the count.
-class FusedDirectSums {
- public:
-  static constexpr std::size_t max_scales = 3;
-
-  FusedDirectSums(const OccupancyBits& bits, const Surface& surface, std::span<const MomentScale* const> scales)
-      : bits_(bits), surface_(surface), count_(scales.size()) {
-    for (std::size_t k = 0; k < count_; ++k) {
-      reach_[k] = scales[k]->reach();
-      reach_max_ = std::max(reach_max_, reach_[k]);
-    }
-    usable_ = count_ > 0 && count_ <= max_scales && reach_max_ <= MomentScale::max_table_reach;
-    if (!usable_) return;
-    const int side = 2 * reach_max_ + 1;
-    for (std::size_t k = 0; k < count_; ++k)
-      for (int d = -reach_max_; d <= reach_max_; ++d)
-        weight_[k].push_back(std::abs(d) <= reach_[k] ? scales[k]->weight(d) : 0.0);
-    tables_.resize(static_cast<std::size_t>((side + 7) / 8));
-    for (std::size_t c = 0; c < tables_.size(); ++c)
-      for (int bits_set = 0; bits_set < 256; ++bits_set) {
-        auto& e = tables_[c][static_cast<std::size_t>(bits_set)];
-        e.fill(0);
-        for (std::size_t k = 0; k < count_; ++k)
-          for (int i = 0; i < 8; ++i) {
-            const int dx = static_cast<int>(8 * c) + i - reach_max_;
-            if (!(bits_set >> i & 1) || std::abs(dx) > reach_[k]) continue;
-            const double w = scales[k]->weight(dx);
-            e[3 * k] += w, e[3 * k + 1] += w * dx, e[3 * k + 2] += w * dx * dx;
-          }
-      }
-  }
-
-  bool usable() const { return usable_; }
-
-  void sum(int x, int y, int z, LocalMoments* out) const {
-    const int reach = reach_max_;
-    const std::uint64_t row_mask = (std::uint64_t{1} << (2 * reach + 1)) - 1;
-    for (std::size_t k = 0; k < count_; ++k) out[k] = LocalMoments{};
-    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
-      double partial[max_scales][6] = {};  // per scale: Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1), wy·dy²·s0
-      for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface_.ny() - 1 - y); ++dy) {
-        const std::uint64_t row = bits_.window(x - reach, y + dy, z + dz) & row_mask;
-        if (!row) continue;
-        std::array<double, 3 * max_scales> sums{};
-        for (std::size_t c = 0; c < tables_.size(); ++c) {
-          const auto& e = tables_[c][(row >> (8 * c)) & 0xFF];
-          for (std::size_t v = 0; v < 3 * max_scales; ++v) sums[v] += e[v];
-        }
-        for (std::size_t k = 0; k < count_; ++k) {
-          const double w = weight_[k][static_cast<std::size_t>(dy + reach)];
-          if (w == 0) continue;
-          const double wd = w * dy, wdd = wd * dy;
-          const double s0 = sums[3 * k], s1 = sums[3 * k + 1], s2 = sums[3 * k + 2];
-          double* p = partial[k];
-          p[0] += w * s0, p[1] += w * s1, p[2] += w * s2, p[3] += wd * s0, p[4] += wd * s1, p[5] += wdd * s0;
-        }
-      }
-      for (std::size_t k = 0; k < count_; ++k) {
-        const double w = weight_[k][static_cast<std::size_t>(dz + reach)];
-        if (w == 0) continue;
-        const double* p = partial[k];
-        const double wd = w * dz, wdd = wd * dz;
-        LocalMoments& m = out[k];
-        m.mass += w * p[0];
-        m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
-        m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
-        m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
-      }
-    }
-  }
-
- private:
-  const OccupancyBits& bits_;
-  const Surface& surface_;
-  std::size_t count_;
-  int reach_[max_scales] = {};
-  int reach_max_ = 0;
-  bool usable_ = false;
-  std::vector<double> weight_[max_scales];  // b_k(d) for d in [−reach_max, reach_max], 0 past its reach
-  std::vector<std::array<std::array<double, 3 * max_scales>, 256>> tables_;
 };
 
 }  // namespace
@@ -610,8 +557,10 @@ class MultiScaleEstimator : public Estimator {
         agreement_[i][j] = std::cos(std::min(90.0, kappa * (noise_deg[i] + noise_deg[j])) * M_PI / 180);
     for (const auto& s : scales_)
       if (s->strategy() == Summation::direct) direct_[direct_count_++] = s.get();
-    if (direct_count_ > 1)
-      fused_ = std::make_unique<FusedDirectSums>(bits_, surface, std::span<const MomentScale* const>(direct_.data(), direct_count_));
+    std::array<DirectSums::Scale, 3> direct_scales;
+    for (std::size_t k = 0; k < direct_count_; ++k)
+      direct_scales[k] = {direct_[k]->reach(), &direct_[k]->weights()};
+    fused_.emplace(bits_, surface, std::span<const DirectSums::Scale>(direct_scales.data(), direct_count_));
   }
 
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
@@ -644,14 +593,14 @@ class MultiScaleEstimator : public Estimator {
 
  private:
   // The moments of every directly summed scale, in one walk over the largest one's
-  // neighbourhood (the same sums, in the same order, as MomentScale::direct).
+  // neighbourhood (DirectSums; each scale's own direct sum beyond its reach limit).
   void direct_moments(int x, int y, int z, std::array<LocalMoments, 3>& m) const {
     if (direct_count_ == 0) return;
     std::array<LocalMoments, 3> sums;
-    if (fused_ && fused_->usable()) {
+    if (fused_->usable()) {
       fused_->sum(x, y, z, sums.data());
     } else {
-      MomentScale::sum_directly(x, y, z, direct_.data(), direct_count_, sums.data());
+      for (std::size_t k = 0; k < direct_count_; ++k) sums[k] = direct_[k]->direct(x, y, z);
     }
     for (std::size_t k = 0, d = 0; k < scales_.size(); ++k)
       if (scales_[k]->strategy() == Summation::direct) m[k] = sums[d++];
@@ -664,7 +613,7 @@ class MultiScaleEstimator : public Estimator {
   std::vector<std::unique_ptr<MomentScale>> scales_;
   std::array<const MomentScale*, 3> direct_{};  // the directly summed scales, finest first
   std::size_t direct_count_ = 0;
-  std::unique_ptr<FusedDirectSums> fused_;
+  std::optional<DirectSums> fused_;  // the directly summed scales together
   std::array<std::array<double, 3>, 3> agreement_{};
 };
 

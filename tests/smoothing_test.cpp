@@ -65,13 +65,12 @@ TEST(FeatureSmoothing, AveragesNoiseOnAFaceButDoesNotMixFacesAcrossAnEdge) {
   std::mt19937 rng(7);
   const std::vector<Vec3> normals = noisy_face_normals(surface, lo, hi, 4.0, rng);
   const detail::FeatureSmoothing smoothing(3.54, detail::feature_angle_deg);
-  detail::FeatureSmoothing::Cursor cursor;
   double before = 0, after = 0;
   std::size_t face = 0;
   for (std::size_t i = 0; i < surface.shell().size(); ++i) {
     const auto& p = surface.shell()[i];
     if (p[2] != hi - 1 || p[0] == lo || p[0] == hi - 1 || p[1] == lo || p[1] == hi - 1) continue;
-    const Vec3 s = smoothing.smooth(rows, normals, i, 1.0, cursor);
+    const Vec3 s = smoothing.smooth(rows, normals, i, 1.0);
     // Next to the edge the other face (90° away) must not pull: well under the 4° noise.
     if (p[1] == hi - 2) {
       EXPECT_LE(angle_degrees(s, {0, 0, 1}), 4.0);
@@ -90,9 +89,8 @@ TEST(FeatureSmoothing, LeavesAVoxelAloneWhenItsScalesAgreed) {
   std::mt19937 rng(3);
   const std::vector<Vec3> normals = noisy_face_normals(surface, 2, 10, 5.0, rng);
   const detail::FeatureSmoothing smoothing(3.54, detail::feature_angle_deg);
-  detail::FeatureSmoothing::Cursor cursor;
   for (std::size_t i = 0; i < normals.size(); ++i)
-    EXPECT_EQ(smoothing.smooth(rows, normals, i, 0.0, cursor), normals[i]);
+    EXPECT_EQ(smoothing.smooth(rows, normals, i, 0.0), normals[i]);
 }
 
 // Next to a cube's edge the moments lean toward it (16°, 7° and 4° at 1, 2 and 3 cells before the

@@ -231,13 +231,15 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   // The first estimates cover the whole shell (the smoothing reads every neighbour's) and any
   // other requested voxel after it; where[i] is voxel i's place among them. Usually the voxels
   // are the shell itself.
-  const bool whole_shell = voxels.size() == shell.size() && std::equal(voxels.begin(), voxels.end(), shell.begin());
+  const bool whole_shell =
+      voxels.size() == shell.size() && std::equal(voxels.begin(), voxels.end(), shell.begin());
   std::vector<std::ptrdiff_t> where;
   std::vector<std::array<int, 3>> all;
   if (!whole_shell) {
     where.resize(voxels.size());
     detail::parallel_for(voxels.size(), options.threads, 1024, [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) where[i] = rows.find(voxels[i][0], voxels[i][1], voxels[i][2]);
+      for (std::size_t i = begin; i < end; ++i)
+        where[i] = rows.find(voxels[i][0], voxels[i][1], voxels[i][2]);
     });
     all.assign(shell.begin(), shell.end());
     for (std::size_t i = 0; i < voxels.size(); ++i)
@@ -247,8 +249,8 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
       }
   }
   std::vector<double> disagreement;
-  const std::vector<Vec3> first =
-      estimate_each(surface, whole_shell ? std::span<const std::array<int, 3>>(shell) : all, options, &disagreement);
+  const std::vector<Vec3> first = estimate_each(
+      surface, whole_shell ? std::span<const std::array<int, 3>>(shell) : all, options, &disagreement);
   // The smoothing ball stays small whatever the radius: the largest scale already averages over r,
   // and the smoothing only has to even out the voxel noise between neighbours.
   const detail::FeatureSmoothing smoothing(std::min(options.radius, detail::smoothing_radius),
@@ -256,7 +258,6 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   // Then the voxels next to an edge are refitted to the plane of their own face.
   std::vector<Vec3> normals(voxels.size());
   detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
-    detail::FeatureSmoothing::Cursor cursor;
     detail::FeatureSmoothing::FaceSums face;
     for (std::size_t i = begin; i < end; ++i) {
       const auto k = whole_shell ? i : static_cast<std::size_t>(where[i]);
@@ -264,7 +265,7 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
         normals[i] = first[k];
         continue;
       }
-      const Vec3 smoothed = smoothing.smooth(rows, first, k, disagreement[k], cursor, &face);
+      const Vec3 smoothed = smoothing.smooth(rows, first, k, disagreement[k], &face);
       normals[i] = smoothing.near_edge(face) ? detail::refit_to_face(face, smoothed) : smoothed;
     }
   });

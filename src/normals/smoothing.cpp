@@ -8,7 +8,9 @@
 #include "smoothing.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstring>
 
 #include "common/parallel.hpp"
 #include "estimators.hpp"
@@ -21,19 +23,33 @@ ShellRows::ShellRows(const Surface& surface) : surface_(surface), shell_(surface
   begin_.assign(rows + 1, 0);
   for (const auto& p : shell_) ++begin_[row(p[1], p[2]) + 1];
   for (std::size_t r = 0; r < rows; ++r) begin_[r + 1] += begin_[r];
+  words_ = static_cast<std::size_t>((surface.nx() + 2 * padding + 63) / 64);
+  row_bytes_ = 8 * words_ + 8;
+  bytes_.assign(rows * row_bytes_, 0);
+  for (const auto& p : shell_) {
+    const std::size_t bit = static_cast<std::size_t>(p[0] + padding);
+    bytes_[row(p[1], p[2]) * row_bytes_ + (bit >> 3)] |= static_cast<std::uint8_t>(1u << (bit & 7));
+  }
+  word_rank_.assign(rows * words_, 0);
+  for (std::size_t r = 0; r < rows; ++r) {
+    std::uint32_t before = 0;
+    for (std::size_t w = 0; w < words_; ++w) {
+      word_rank_[r * words_ + w] = before;
+      std::uint64_t word;
+      std::memcpy(&word, bytes_.data() + r * row_bytes_ + 8 * w, sizeof word);
+      before += static_cast<std::uint32_t>(std::popcount(word));
+    }
+  }
 }
 
 std::ptrdiff_t ShellRows::find(int x, int y, int z) const {
-  if (y < 0 || z < 0 || y >= surface_.ny() || z >= surface_.nz()) return -1;
-  const std::size_t r = row(y, z);
-  const auto first = shell_.begin() + static_cast<std::ptrdiff_t>(begin_[r]);
-  const auto last = shell_.begin() + static_cast<std::ptrdiff_t>(begin_[r + 1]);
-  const auto it =
-      std::lower_bound(first, last, x, [](const std::array<int, 3>& p, int v) { return p[0] < v; });
-  return it != last && (*it)[0] == x ? it - shell_.begin() : -1;
+  if (x < 0 || y < 0 || z < 0 || x >= surface_.nx() || y >= surface_.ny() || z >= surface_.nz()) return -1;
+  return window(x, y, z) & 1 ? static_cast<std::ptrdiff_t>(first_at(x, y, z)) : -1;
 }
 
-FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg) : radius_(radius) {
+FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg)
+    : radius_(std::min(radius, (ShellRows::window_cells - 1) / 2.0)) {  // a row's run fits one window
+  radius = radius_;
   const double sigma = radius / 2;
   spatial_inverse_ = 1 / (2 * sigma * sigma);
   const double angle = angle_sigma_deg * M_PI / 180;
@@ -49,36 +65,38 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg) : radi
     for (int dy = -reach; dy <= reach; ++dy) {
       const double rest = radius * radius - dy * dy - dz * dz;
       half_width_.push_back(rest < 0 ? -1 : static_cast<int>(std::floor(std::sqrt(rest))));
+      row_mask_.push_back(rest < 0 ? 0 : (std::uint64_t{1} << (2 * half_width_.back() + 1)) - 1);
     }
   for (int k = 0; k <= angular_steps * angular_range + 1; ++k)
     angular_table_.push_back(std::exp(-double(k) / angular_steps));
 }
 
 template <typename Visit>
-void FeatureSmoothing::for_neighbours(const ShellRows& rows, const std::array<int, 3>& p, Cursor& cursor,
-                                      bool same_row, Visit visit) const {
+void FeatureSmoothing::for_neighbours(const ShellRows& rows, const std::array<int, 3>& p, Visit visit) const {
   const int reach = static_cast<int>(std::floor(radius_));
   const int side = 2 * reach + 1;
-  const auto& shell = rows.shell();
-  for (int dz = -reach; dz <= reach; ++dz)
+  for (int dz = -reach; dz <= reach; ++dz) {
+    const int z = p[2] + dz;
+    if (z < 0 || z >= rows.nz()) continue;
     for (int dy = -reach; dy <= reach; ++dy) {
-      const int y = p[1] + dy, z = p[2] + dz;
-      const int half = half_width_[static_cast<std::size_t>((dz + reach) * side + dy + reach)];
-      if (half < 0 || y < 0 || z < 0 || y >= rows.ny() || z >= rows.nz()) continue;
+      const int y = p[1] + dy;
+      const std::size_t offset = static_cast<std::size_t>((dz + reach) * side + dy + reach);
+      if (y < 0 || y >= rows.ny() || half_width_[offset] < 0) continue;
+      // The row's shell voxels within ±half of p.x: bits of one window, in shell order.
+      const int half = half_width_[offset];
+      std::uint64_t run = rows.window(p[0] - half, y, z) & row_mask_[offset];
+      if (!run) continue;
       const int across = dy * dy + dz * dz;
-      const auto [first, last] = rows.row_range(y, z);
-      std::size_t& k = cursor.first[static_cast<std::size_t>((dz + reach) * side + dy + reach)];
-      if (!same_row) k = first;
-      while (k < last && shell[k][0] < p[0] - half) ++k;
-      for (std::size_t j = k; j < last && shell[j][0] <= p[0] + half; ++j) {
-        const int dx = shell[j][0] - p[0];
+      for (std::size_t j = rows.first_at(p[0] - half, y, z); run; run &= run - 1, ++j) {
+        const int dx = std::countr_zero(run) - half;
         visit(j, dx, dy, dz, dx * dx + across);
       }
     }
+  }
 }
 
 Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
-                              double disagreement, Cursor& cursor, FaceSums* face) const {
+                              double disagreement, FaceSums* face) const {
   // Where every scale gave the same normal (a flat face, away from its edges) there is nothing
   // to average out and the neighbours get no say; their share grows with the disagreement
   // between the chosen scale and the finest one, in full from 1°.
@@ -87,15 +105,9 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
   const Vec3& own = normals[i];
   if (face) *face = FaceSums{};
   if (share == 0) return own;
-  // Per neighbouring row, the first shell voxel with x ≥ p.x − reach. Voxels come in shell order,
-  // so along a row these only move forward.
-  const int reach = static_cast<int>(std::floor(radius_));
-  const bool same_row = cursor.y == p[1] && cursor.z == p[2] && cursor.x <= p[0];
-  if (!same_row) cursor.first.assign(static_cast<std::size_t>((2 * reach + 1) * (2 * reach + 1)), 0);
-  cursor.x = p[0], cursor.y = p[1], cursor.z = p[2];
   Vec3 sum{0, 0, 0};
   double smallest_dot = 1;
-  for_neighbours(rows, p, cursor, same_row, [&](std::size_t j, int, int, int, int d2) {
+  for_neighbours(rows, p, [&](std::size_t j, int, int, int, int d2) {
     const Vec3& other = normals[j];
     const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
     if (agreement > -0.5) smallest_dot = std::min(smallest_dot, agreement);
@@ -109,7 +121,7 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
     FaceSums f;
     f.smallest_dot = smallest_dot;
     if (smallest_dot < cos_edge_)
-      for_neighbours(rows, p, cursor, true, [&](std::size_t j, int dx, int dy, int dz, int d2) {
+      for_neighbours(rows, p, [&](std::size_t j, int dx, int dy, int dz, int d2) {
         if (dot(own, normals[j]) < cos_face_) return;
         const double v = spatial_[static_cast<std::size_t>(d2)];
         f.total += v, ++f.count;

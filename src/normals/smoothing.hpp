@@ -3,7 +3,10 @@
 #pragma once
 
 #include <array>
+#include <bit>
 #include <cstddef>
+#include <cstdint>
+#include <cstring>
 #include <utility>
 #include <vector>
 
@@ -14,16 +17,43 @@
 namespace voxnorm::detail {
 
 // The surface's shell list seen by grid row (y, z): memory proportional to the shell and the
-// rows, not to the grid.
+// rows, not to the grid. Each row also holds its shell cells as bits, so that the shell voxels
+// of a short run of a row come out of one load, and their indices from a population count.
 class ShellRows {
  public:
+  // Cells a window() holds for certain, and the zero padding before and after every row: a
+  // window may start up to `padding` cells left of the grid.
+  static constexpr int window_cells = 56;
+  static constexpr int padding = 64;
+
   explicit ShellRows(const Surface& surface);
   // Index of (x, y, z) in surface.shell(), or −1.
   std::ptrdiff_t find(int x, int y, int z) const;
   std::pair<std::size_t, std::size_t> row_range(int y, int z) const {
     return {begin_[row(y, z)], begin_[row(y, z) + 1]};
   }
+  // Bit i is whether (x0 + i, y, z) is a shell voxel, for i < window_cells (cells beyond the grid
+  // are not). Needs −padding ≤ x0 ≤ nx and y, z inside the grid.
+  std::uint64_t window(int x0, int y, int z) const {
+    const std::size_t bit = static_cast<std::size_t>(x0 + padding);
+    const std::uint8_t* p = bytes_.data() + row(y, z) * row_bytes_ + (bit >> 3);
+    std::uint64_t w;
+    std::memcpy(&w, p, sizeof w);
+    if constexpr (std::endian::native == std::endian::big) w = __builtin_bswap64(w);
+    return w >> (bit & 7);
+  }
+  // Index in surface.shell() of the first shell voxel of row (y, z) at or after x0 (same bounds).
+  std::size_t first_at(int x0, int y, int z) const {
+    const std::size_t r = row(y, z), bit = static_cast<std::size_t>(x0 + padding);
+    std::uint64_t word;
+    std::memcpy(&word, bytes_.data() + r * row_bytes_ + 8 * (bit >> 6), sizeof word);
+    if constexpr (std::endian::native == std::endian::big) word = __builtin_bswap64(word);
+    const std::uint64_t below = (std::uint64_t{1} << (bit & 63)) - 1;
+    return begin_[r] + word_rank_[r * words_ + (bit >> 6)] +
+           static_cast<std::size_t>(std::popcount(word & below));
+  }
   const std::vector<std::array<int, 3>>& shell() const { return shell_; }
+  int nx() const { return surface_.nx(); }
   int ny() const { return surface_.ny(); }
   int nz() const { return surface_.nz(); }
 
@@ -34,7 +64,11 @@ class ShellRows {
   }
   const Surface& surface_;
   const std::vector<std::array<int, 3>>& shell_;
-  std::vector<std::size_t> begin_;  // per row: index of its first shell voxel; one past the end last
+  std::vector<std::size_t> begin_;        // per row: index of its first shell voxel; one past the end last
+  std::size_t words_ = 0;                 // 64-bit words per row, padding included
+  std::size_t row_bytes_ = 0;             // 8·words_ and one more word, for windows near the end
+  std::vector<std::uint8_t> bytes_;       // per row: the shell bits, little-endian, from x = −padding
+  std::vector<std::uint32_t> word_rank_;  // per row and word: the shell bits of the row before it
 };
 
 // The angle (σ of its Gaussian weight) over which two neighbours' normals stop mixing.
@@ -45,13 +79,8 @@ inline constexpr double smoothing_radius = 4.0;
 class FeatureSmoothing {
  public:
   FeatureSmoothing(double radius, double angle_sigma_deg);
-  // Per-thread state that makes consecutive voxels of a row cheap (no search per voxel).
-  // Cursor and FaceSums are written per voxel on the caller's stack: each on cache lines of its
-  // own, so that the writes do not evict what other threads read (false sharing).
-  struct alignas(64) Cursor {
-    int x = 0, y = -1, z = -1;
-    std::vector<std::size_t> first;
-  };
+  // FaceSums is written per voxel on the caller's stack: on cache lines of its own, so that the
+  // writes do not evict what other threads read (false sharing).
   // The shell voxels of the voxel's own face around it (see refit_to_face), gathered by smooth()
   // on the way: centres relative to the voxel, weighted by distance as the smoothing is.
   struct alignas(64) FaceSums {
@@ -66,7 +95,7 @@ class FeatureSmoothing {
   // (1 − cos) is between its estimates at the chosen and the finest scale. With `face`, also
   // the sums refit_to_face needs.
   Vec3 smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double disagreement,
-              Cursor& cursor, FaceSums* face = nullptr) const;
+              FaceSums* face = nullptr) const;
   // Whether smooth() found an edge next to the voxel (its FaceSums are then gathered).
   bool near_edge(const FaceSums& face) const;
 
@@ -74,12 +103,12 @@ class FeatureSmoothing {
   double angular(double one_minus_cos) const;
   static constexpr int angular_steps = 64, angular_range = 20;
   template <typename Visit>
-  void for_neighbours(const ShellRows& rows, const std::array<int, 3>& p, Cursor& cursor, bool same_row,
-                      Visit visit) const;
+  void for_neighbours(const ShellRows& rows, const std::array<int, 3>& p, Visit visit) const;
   double radius_, spatial_inverse_, angular_inverse_, full_share_disagreement_, cos_face_, cos_edge_;
-  std::vector<double> spatial_;        // by squared distance
-  std::vector<int> half_width_;        // by row offset (dz, dy)
-  std::vector<double> angular_table_;  // exp(−k / angular_steps)
+  std::vector<double> spatial_;          // by squared distance
+  std::vector<int> half_width_;          // by row offset (dz, dy)
+  std::vector<std::uint64_t> row_mask_;  // by row offset: the 2·half + 1 bits of the row's run
+  std::vector<double> angular_table_;    // exp(−k / angular_steps)
 };
 
 // Next to a sharp edge the moments, which integrate the solid around the voxel, lean toward the

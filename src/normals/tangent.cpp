@@ -27,7 +27,9 @@ double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
 enum Quarter { south_west, north_west, south_east, north_east };
 
 // The locked axes a0 < a1 for a normal axis.
-std::array<int, 2> locked_axes(int normal_axis) { return {normal_axis == 0 ? 1 : 0, normal_axis == 2 ? 1 : 2}; }
+std::array<int, 2> locked_axes(int normal_axis) {
+  return {normal_axis == 0 ? 1 : 0, normal_axis == 2 ? 1 : 2};
+}
 
 // Whether orient_by_ray_count gives n's answer for every direction within `margin` of n: no
 // cell a ray steps into is within reach of a cell boundary, and when the counts tie, the sign
@@ -121,14 +123,17 @@ TangentPlaneEstimator::TangentPlaneEstimator(const Surface& surface, double radi
       double visits = 0;
       for (const auto& v : voxels) {
         double box = 1;
-        for (int a = 0; a < 3; ++a) box *= std::min(reach_[a], v[a]) + std::min(reach_[a], n[a] - 1 - v[a]) + 1;
+        for (int a = 0; a < 3; ++a)
+          box *= std::min(reach_[a], v[a]) + std::min(reach_[a], n[a] - 1 - v[a]) + 1;
         visits += box;
       }
       const auto L = FieldCorrelator::padded_size({n[0], n[1], n[2]}, reach_);
       const double cells = double(L[0]) * L[1] * L[2];
-      const double fft_cost = fft_transforms * cells * std::log2(std::max(cells, 2.0)) * fft_ns_per_point + fft_fixed_ns;
+      const double fft_cost =
+          fft_transforms * cells * std::log2(std::max(cells, 2.0)) * fft_ns_per_point + fft_fixed_ns;
       // Peak: the field's spectrum and two arrays per thread (a little over 8 bytes per cell each).
-      const double memory = cells * 8 * (1 + 2.0 * std::max(1u, threads == 0 ? std::thread::hardware_concurrency() : threads));
+      const double memory =
+          cells * 8 * (1 + 2.0 * std::max(1u, threads == 0 ? std::thread::hardware_concurrency() : threads));
       use_fft = visits * direct_ns_per_cell > fft_cost && memory < 2e9;
     }
 #endif
@@ -138,7 +143,8 @@ TangentPlaneEstimator::TangentPlaneEstimator(const Surface& surface, double radi
     sums_ = fft_sums(voxels, {}, threads);
     noise_ = fft_noise();
     slot_.assign(static_cast<std::size_t>(n[0]) * n[1] * n[2], -1);
-    for (std::size_t i = 0; i < voxels.size(); ++i) slot_[cell(voxels[i][0], voxels[i][1], voxels[i][2])] = static_cast<int>(i);
+    for (std::size_t i = 0; i < voxels.size(); ++i)
+      slot_[cell(voxels[i][0], voxels[i][1], voxels[i][2])] = static_cast<int>(i);
   } else {
     ensure_cache();
   }
@@ -164,7 +170,8 @@ void TangentPlaneEstimator::ensure_cache() const {
   });
 }
 
-bool TangentPlaneEstimator::direct_sums(int x, int y, int z, int axis, TangentSums& sums, Scratch& scratch) const {
+bool TangentPlaneEstimator::direct_sums(int x, int y, int z, int axis, TangentSums& sums,
+                                        Scratch& scratch) const {
   ensure_cache();
   std::vector<int>& selection = scratch.indices;
   // §2.3: the neighbourhood is the surface voxels in the ball (VXLSE 1.4x: the shell cells).
@@ -211,7 +218,8 @@ std::optional<Vec3> TangentPlaneEstimator::finish(int x, int y, int z, const Tan
   if (empty) return local_mass_fallback(surface_, x, y, z);  // isolated voxel
   const int normal_axis = tangent_normal_axis(sums.variation);
   for (int a = 0; a < 3 && noise > 0; ++a)
-    if (a != normal_axis && std::abs(sums.variation[a] - sums.variation[normal_axis]) <= 2 * noise) return std::nullopt;
+    if (a != normal_axis && std::abs(sums.variation[a] - sums.variation[normal_axis]) <= 2 * noise)
+      return std::nullopt;
   const auto& q = sums.quarters;
   // §2.4: the normal is the cross product of three vertices: VXLSE's (NE−SE)×(SW−SE), then the
   // other three corners in turn when that one is zero. All four have the same orientation.
@@ -226,11 +234,13 @@ std::optional<Vec3> TangentPlaneEstimator::finish(int x, int y, int z, const Tan
   for (const auto& [u, v] : edges) {
     const Vec3 c = cross(u, v);
     const double length = norm(c);
-    const double length_noise = 2 * (edge_noise * (norm(u) + norm(v) + 2 * edge_noise) + edge_noise * edge_noise);
+    const double length_noise =
+        2 * (edge_noise * (norm(u) + norm(v) + 2 * edge_noise) + edge_noise * edge_noise);
     if (noise > 0 && length <= zero_length + length_noise) return std::nullopt;
     if (length > zero_length) {
       const Vec3 n{c[0] / length, c[1] / length, c[2] / length};
-      if (noise > 0 && !ray_count_is_stable(surface_, x, y, z, n, 2 * length_noise / length)) return std::nullopt;
+      if (noise > 0 && !ray_count_is_stable(surface_, x, y, z, n, 2 * length_noise / length))
+        return std::nullopt;
       return orient_by_ray_count(surface_, x, y, z, n);
     }
   }
@@ -306,7 +316,8 @@ std::vector<TangentSums> TangentPlaneEstimator::fft_sums(std::span<const std::ar
   // Working memory per thread, allocated here on the calling thread (so that it comes from this
   // thread's malloc arena, which keeps it for the next call) and kept for both passes: fresh
   // pages cost more than the arithmetic.
-  const unsigned workers = std::max(1u, std::min(threads == 0 ? std::thread::hardware_concurrency() : threads, 9u));
+  const unsigned workers =
+      std::max(1u, std::min(threads == 0 ? std::thread::hardware_concurrency() : threads, 9u));
   std::mutex pool_mutex;
   std::vector<std::unique_ptr<FieldCorrelator::Work>> pool;
   for (unsigned t = 0; t < workers; ++t) pool.push_back(std::make_unique<FieldCorrelator::Work>(correlator));
@@ -321,70 +332,93 @@ std::vector<TangentSums> TangentPlaneEstimator::fft_sums(std::span<const std::ar
     pool.push_back(std::move(w));
   };
 
-  // The variation: Σ|k_a| for a = 0, 1, 2.
-  parallel_for(3, threads, 1, [&](std::size_t begin, std::size_t end) {
-    auto held = acquire();
-    FieldCorrelator::Work& work = *held;
-    for (std::size_t a = begin; a < end; ++a) {
-      work.clear();
-      for (int dz = -reach_[2]; dz <= reach_[2]; ++dz)
-        for (int dy = -reach_[1]; dy <= reach_[1]; ++dy) work.set_row(dy, dz, octant_row(int(a), dy, dz), ox, 1, 1);
-      work.transform();
-      work.correlate({});
-      for (std::size_t i = 0; i < voxels.size(); ++i) sums[i].variation[a] = work.at(voxels[i][0], voxels[i][1], voxels[i][2]);
-    }
-    release(std::move(held));
-  });
-
-  // The quarter differences of the first cross product, NE − SE and SW − SE, only for the normal
-  // axes that occur (the other products are needed only where this one is zero, which is rare:
-  // those voxels are summed directly). One kernel spectrum per axis and component, SW's
-  // (d[a0] ≤ 0, d[a1] ≤ 0); the other quarters are images of it. k is odd, so a quarter's mirror
-  // −k(−d) is the opposite quarter (SW → NE), and reflecting a1 turns SW into NW, with s = −1 for
-  // k's a1 component (+1 for the others): NE = −conj(ŜW) and SE = −s·conj(ŜW(Rω)) in the spectrum.
+  // The variation Σ|k_a| (a = 0, 1, 2), and the quarter differences of the first cross product,
+  // NE − SE and SW − SE, for the normal axes that occur (the other products are needed only
+  // where this one is zero, which is rare: those voxels are summed directly). One kernel
+  // spectrum per axis and component, SW's (d[a0] ≤ 0, d[a1] ≤ 0); the other quarters are images
+  // of it. k is odd, so a quarter's mirror −k(−d) is the opposite quarter (SW → NE), and
+  // reflecting a1 turns SW into NW, with s = −1 for k's a1 component (+1 for the others):
+  // NE = −conj(ŜW) and SE = −s·conj(ŜW(Rω)) in the spectrum.
+  // Which axes occur depends on the variation. When the voxels bring no axes, all three are
+  // summed in the same pass as the variation (for every voxel; each keeps its own axis's
+  // afterwards): a few transforms more when an axis does not occur, but one pass over all the
+  // transforms keeps the threads busy until the end.
   std::array<std::vector<std::size_t>, 3> by_axis;
-  for (std::size_t i = 0; i < voxels.size(); ++i)
-    by_axis[static_cast<std::size_t>(axes.empty() ? tangent_normal_axis(sums[i].variation) : axes[i])].push_back(i);
-  std::vector<std::array<int, 2>> jobs;  // normal axis, component
+  std::array<bool, 3> axis_used{};
+  if (!axes.empty()) {
+    for (std::size_t i = 0; i < voxels.size(); ++i) by_axis[static_cast<std::size_t>(axes[i])].push_back(i);
+    for (std::size_t a = 0; a < 3; ++a) axis_used[a] = !by_axis[a].empty();
+  } else {
+    axis_used.fill(true);
+  }
+  struct Job {
+    int axis, component;  // axis < 0: the variation of `component`
+  };
+  std::vector<Job> jobs;  // the longer quarter jobs (one transform, two correlations) first
   for (int axis = 0; axis < 3; ++axis)
-    if (!by_axis[static_cast<std::size_t>(axis)].empty())
+    if (axis_used[static_cast<std::size_t>(axis)])
       for (int component = 0; component < 3; ++component) jobs.push_back({axis, component});
+  for (int a = 0; a < 3; ++a) jobs.push_back({-1, a});
+  // Without given axes, each axis's differences for every voxel, until the axes are known.
+  std::array<std::vector<std::array<Vec3, 2>>, 3> candidates;
+  if (axes.empty())
+    for (auto& c : candidates) c.resize(voxels.size());
   parallel_for(jobs.size(), threads, 1, [&](std::size_t begin, std::size_t end) {
     auto held = acquire();
     FieldCorrelator::Work& work = *held;
     for (std::size_t j = begin; j < end; ++j) {
       const auto [axis, component] = jobs[j];
+      work.clear();
+      if (axis < 0) {
+        for (int dz = -reach_[2]; dz <= reach_[2]; ++dz)
+          for (int dy = -reach_[1]; dy <= reach_[1]; ++dy)
+            work.set_row(dy, dz, octant_row(component, dy, dz), ox, 1, 1);
+        work.transform();
+        work.correlate({});
+        for (std::size_t i = 0; i < voxels.size(); ++i)
+          sums[i].variation[component] = work.at(voxels[i][0], voxels[i][1], voxels[i][2]);
+        continue;
+      }
       const auto [a0, a1] = locked_axes(axis);
       // k_c(d) = −sign(d_c)·|k_c(d)| on SW: rows with d[a0] ≤ 0 and d[a1] ≤ 0 (and dx ≤ 0 only,
       // when x is locked).
-      work.clear();
       for (int dz = -reach_[2]; dz <= reach_[2]; ++dz)
         for (int dy = -reach_[1]; dy <= reach_[1]; ++dy) {
           const int d[3] = {0, dy, dz};
           if ((a0 != 0 && d[a0] > 0) || d[a1] > 0) continue;
           const double row_sign = component == 0 ? 0 : -sign(d[component]);
-          const double negative = component == 0 ? 1 : row_sign;   // dx ≤ 0: −sign(dx) = +1
+          const double negative = component == 0 ? 1 : row_sign;  // dx ≤ 0: −sign(dx) = +1
           const double positive = a0 == 0 ? 0 : component == 0 ? -1 : row_sign;
           work.set_row(dy, dz, octant_row(component, dy, dz), ox, negative, positive);
         }
       work.transform();
       const double s = component == a1 ? -1 : 1;
       using Image = FieldCorrelator::Work::Image;
-      const struct {
-        Quarter quarter;
-        Image image;
-      } differences[2] = {
-          {north_east, {0, -1, 0, s, a1}},  // NE − SE = −conj(ŜW) + s·conj(ŜW(Rω))
-          {south_west, {1, 0, 0, s, a1}},   // SW − SE = ŜW + s·conj(ŜW(Rω))
+      const Image differences[2] = {
+          {0, -1, 0, s, a1},  // NE − SE = −conj(ŜW) + s·conj(ŜW(Rω))
+          {1, 0, 0, s, a1},   // SW − SE = ŜW + s·conj(ŜW(Rω))
       };
-      for (const auto& difference : differences) {
-        work.correlate(difference.image);
-        for (std::size_t i : by_axis[static_cast<std::size_t>(axis)])
-          sums[i].quarters[difference.quarter][component] = work.at(voxels[i][0], voxels[i][1], voxels[i][2]);
+      for (std::size_t d = 0; d < 2; ++d) {
+        work.correlate(differences[d]);
+        const Quarter quarter = d == 0 ? north_east : south_west;
+        if (axes.empty()) {
+          auto& out = candidates[static_cast<std::size_t>(axis)];
+          for (std::size_t i = 0; i < voxels.size(); ++i)
+            out[i][d][component] = work.at(voxels[i][0], voxels[i][1], voxels[i][2]);
+        } else {
+          for (std::size_t i : by_axis[static_cast<std::size_t>(axis)])
+            sums[i].quarters[quarter][component] = work.at(voxels[i][0], voxels[i][1], voxels[i][2]);
+        }
       }
     }
     release(std::move(held));
   });
+  if (axes.empty())
+    for (std::size_t i = 0; i < voxels.size(); ++i) {
+      const auto& c = candidates[static_cast<std::size_t>(tangent_normal_axis(sums[i].variation))][i];
+      sums[i].quarters[north_east] = c[0];
+      sums[i].quarters[south_west] = c[1];
+    }
   return sums;
 #else
   (void)voxels, (void)axes, (void)threads;

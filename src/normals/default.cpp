@@ -20,26 +20,11 @@
 #include <span>
 
 #include "common/memory.hpp"
+#include "direct_sums.hpp"
 #include "estimators.hpp"
-#include "occupancy_bits.hpp"
 
 namespace voxnorm::detail {
 namespace {
-
-// Σ w·1, Σ w·d and Σ w·d·dᵀ (xx, yy, zz, xy, xz, yz) over the solid cells, d = p − c.
-struct LocalMoments {
-  double mass = 0;
-  Vec3 first{0, 0, 0};
-  std::array<double, 6> second{};
-
-  // Adds a row at offset (dy, dz) with weight w whose x-sums are s_k = Σ b(dx)·inside·dxᵏ.
-  void add_row(double w, int dy, int dz, double s0, double s1, double s2) {
-    mass += w * s0;
-    first[0] += w * s1, first[1] += w * dy * s0, first[2] += w * dz * s0;
-    second[0] += w * s2, second[1] += w * dy * dy * s0, second[2] += w * dz * dz * s0;
-    second[3] += w * dy * s1, second[4] += w * dz * s1, second[5] += w * dy * dz * s0;
-  }
-};
 
 // Half-widths of `count` boxes (each of variance h(h+1)/3) whose summed variance is closest to
 // σ²: h or h + 1 each. Five boxes in a row are close to a Gaussian, and so close to isotropic.
@@ -154,106 +139,6 @@ class LineSmoother {
   std::vector<double> buffer_, prefix_;
 };
 
-// The moments of up to three scales at (x, y, z), summed directly in one walk over the largest
-// one's neighbourhood. The weight is separable: along each row (fixed dy, dz) the sums
-// Σ b_k(dx)·inside·dxᵏ (k ≤ 2) of every scale come together from one table per 8 cells of the
-// row's occupancy (a row costs a load and a lookup or two, whatever the count); the rows of one
-// dz are summed with their dy factors, then each dz is folded in with its own.
-class DirectSums {
- public:
-  static constexpr std::size_t max_scales = 3;
-  // The largest reach the tables handle: the neighbourhood row fits one OccupancyBits window.
-  static constexpr int max_reach = (OccupancyBits::window_cells - 1) / 2;
-
-  // One scale's weight b(d), tabulated over [−reach, reach].
-  struct Scale {
-    int reach;
-    const std::vector<double>* weights;
-  };
-
-  DirectSums(const OccupancyBits& bits, const Surface& surface, std::span<const Scale> scales)
-      : bits_(bits), surface_(surface), count_(scales.size()) {
-    for (std::size_t k = 0; k < count_; ++k) {
-      reach_[k] = scales[k].reach;
-      reach_max_ = std::max(reach_max_, reach_[k]);
-    }
-    usable_ = count_ > 0 && count_ <= max_scales && reach_max_ <= max_reach;
-    if (!usable_) return;
-    auto weight = [&](std::size_t k, int d) {
-      return (*scales[k].weights)[static_cast<std::size_t>(d + scales[k].reach)];
-    };
-    const int side = 2 * reach_max_ + 1;
-    for (std::size_t k = 0; k < count_; ++k)
-      for (int d = -reach_max_; d <= reach_max_; ++d)
-        weight_[k].push_back(std::abs(d) <= reach_[k] ? weight(k, d) : 0.0);
-    tables_.resize(static_cast<std::size_t>((side + 7) / 8));
-    for (std::size_t c = 0; c < tables_.size(); ++c)
-      for (int bits_set = 0; bits_set < 256; ++bits_set) {
-        auto& e = tables_[c][static_cast<std::size_t>(bits_set)];
-        e.fill(0);
-        for (std::size_t k = 0; k < count_; ++k)
-          for (int i = 0; i < 8; ++i) {
-            const int dx = static_cast<int>(8 * c) + i - reach_max_;
-            if (!(bits_set >> i & 1) || std::abs(dx) > reach_[k]) continue;
-            const double w = weight(k, dx);
-            e[3 * k] += w, e[3 * k + 1] += w * dx, e[3 * k + 2] += w * dx * dx;
-          }
-      }
-  }
-
-  // False beyond max_reach or max_scales: sum() must not be called then.
-  bool usable() const { return usable_; }
-  // Tables a row reads: the cost of a row (MomentScale's cost model).
-  std::size_t tables() const { return tables_.size(); }
-
-  void sum(int x, int y, int z, LocalMoments* out) const {
-    const int reach = reach_max_;
-    const std::uint64_t row_mask = (std::uint64_t{1} << (2 * reach + 1)) - 1;
-    for (std::size_t k = 0; k < count_; ++k) out[k] = LocalMoments{};
-    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
-      double partial[max_scales][6] = {};  // per scale: Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1), wy·dy²·s0
-      for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface_.ny() - 1 - y); ++dy) {
-        const std::uint64_t row = bits_.window(x - reach, y + dy, z + dz) & row_mask;
-        if (!row) continue;
-        std::array<double, 3 * max_scales> sums{};
-        for (std::size_t c = 0; c < tables_.size(); ++c) {
-          const auto& e = tables_[c][(row >> (8 * c)) & 0xFF];
-          for (std::size_t v = 0; v < 3 * max_scales; ++v) sums[v] += e[v];
-        }
-        for (std::size_t k = 0; k < count_; ++k) {
-          const double w = weight_[k][static_cast<std::size_t>(dy + reach)];
-          if (w == 0) continue;
-          const double wd = w * dy, wdd = wd * dy;
-          const double s0 = sums[3 * k], s1 = sums[3 * k + 1], s2 = sums[3 * k + 2];
-          double* p = partial[k];
-          p[0] += w * s0, p[1] += w * s1, p[2] += w * s2, p[3] += wd * s0, p[4] += wd * s1, p[5] += wdd * s0;
-        }
-      }
-      for (std::size_t k = 0; k < count_; ++k) {
-        const double w = weight_[k][static_cast<std::size_t>(dz + reach)];
-        if (w == 0) continue;
-        const double* p = partial[k];
-        const double wd = w * dz, wdd = wd * dz;
-        LocalMoments& m = out[k];
-        m.mass += w * p[0];
-        m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
-        m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
-        m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
-      }
-    }
-  }
-
- private:
-  const OccupancyBits& bits_;
-  const Surface& surface_;
-  std::size_t count_;
-  int reach_[max_scales] = {};
-  int reach_max_ = 0;
-  bool usable_ = false;
-  std::vector<double> weight_[max_scales];  // b_k(d) for d in [−reach_max, reach_max], 0 past its reach
-  std::vector<std::array<std::array<double, 3 * max_scales>, 256>> tables_;
-};
-
 // The moments of one scale: the weight w(d) = b(dx)·b(dy)·b(dz) of standard deviation σ, summed
 // directly, by rows or over the whole grid (whichever the cost model finds cheapest).
 class MomentScale {
@@ -320,9 +205,7 @@ class MomentScale {
 
   LocalMoments direct(int x, int y, int z) const {
     if (!own_sums_->usable()) return direct_by_cells(x, y, z);
-    LocalMoments m;
-    own_sums_->sum(x, y, z, &m);
-    return m;
+    return own_sums_->sum_one(x, y, z);
   }
 
   // The direct sum cell by cell, for reaches beyond the tables' (only ever chosen when the
@@ -598,7 +481,7 @@ class MultiScaleEstimator : public Estimator {
     if (direct_count_ == 0) return;
     std::array<LocalMoments, 3> sums;
     if (fused_->usable()) {
-      fused_->sum(x, y, z, sums.data());
+      fused_->sum(x, y, z, sums);
     } else {
       for (std::size_t k = 0; k < direct_count_; ++k) sums[k] = direct_[k]->direct(x, y, z);
     }

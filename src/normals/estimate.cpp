@@ -54,7 +54,7 @@ namespace detail {
 
 std::unique_ptr<Estimator> make_neighbors(const Surface& surface);
 std::unique_ptr<Estimator> make_cubed(const Surface& surface, double radius);
-std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius);
+std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius, unsigned threads);
 std::unique_ptr<Estimator> make_covariance(const Surface& surface, double radius);
 std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius);
 std::unique_ptr<Estimator> make_default(const Surface& surface, double radius, Summation summation,
@@ -75,7 +75,7 @@ std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOp
     case NormalMethod::cubed:
       return make_cubed(surface, radius);
     case NormalMethod::gaussian:
-      return make_gaussian(surface, radius);
+      return make_gaussian(surface, radius, options.threads);
     case NormalMethod::covariance:
       return make_covariance(surface, radius);
     case NormalMethod::pca:

@@ -1,0 +1,155 @@
+// Smoothly weighted moments of the solid cells around a voxel, summed directly from the
+// occupancy bits: what `default`'s scales and `gaussian` read. The weight is separable,
+// w(d) = b(dx)·b(dy)·b(dz), with b tabulated per scale.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "estimators.hpp"
+#include "occupancy_bits.hpp"
+
+namespace voxnorm::detail {
+
+// Σ w·1, Σ w·d and Σ w·d·dᵀ (xx, yy, zz, xy, xz, yz) over the solid cells, d = p − c.
+struct LocalMoments {
+  double mass = 0;
+  Vec3 first{0, 0, 0};
+  std::array<double, 6> second{};
+
+  // Adds a row at offset (dy, dz) with weight w whose x-sums are s_k = Σ b(dx)·inside·dxᵏ.
+  void add_row(double w, int dy, int dz, double s0, double s1, double s2) {
+    mass += w * s0;
+    first[0] += w * s1, first[1] += w * dy * s0, first[2] += w * dz * s0;
+    second[0] += w * s2, second[1] += w * dy * dy * s0, second[2] += w * dz * dz * s0;
+    second[3] += w * dy * s1, second[4] += w * dz * s1, second[5] += w * dy * dz * s0;
+  }
+};
+
+// The moments of up to three scales at (x, y, z), summed directly in one walk over the largest
+// one's neighbourhood. The weight is separable: along each row (fixed dy, dz) the sums
+// Σ b_k(dx)·inside·dxᵏ (k ≤ 2) of every scale come together from one table per 8 cells of the
+// row's occupancy (a row costs a load and a lookup or two, whatever the count); the rows of one
+// dz are summed with their dy factors, then each dz is folded in with its own.
+class DirectSums {
+ public:
+  static constexpr std::size_t max_scales = 3;
+  // The largest reach the tables handle: the neighbourhood row fits one OccupancyBits window.
+  static constexpr int max_reach = (OccupancyBits::window_cells - 1) / 2;
+
+  // One scale's weight b(d), tabulated over [−reach, reach].
+  struct Scale {
+    int reach;
+    const std::vector<double>* weights;
+  };
+
+  DirectSums(const OccupancyBits& bits, const Surface& surface, std::span<const Scale> scales)
+      : bits_(bits), surface_(surface), count_(scales.size()) {
+    for (std::size_t k = 0; k < count_; ++k) {
+      reach_[k] = scales[k].reach;
+      reach_max_ = std::max(reach_max_, reach_[k]);
+    }
+    usable_ = count_ > 0 && count_ <= max_scales && reach_max_ <= max_reach;
+    if (!usable_) return;
+    auto weight = [&](std::size_t k, int d) {
+      return (*scales[k].weights)[static_cast<std::size_t>(d + scales[k].reach)];
+    };
+    const int side = 2 * reach_max_ + 1;
+    for (std::size_t k = 0; k < count_; ++k)
+      for (int d = -reach_max_; d <= reach_max_; ++d)
+        weight_[k].push_back(std::abs(d) <= reach_[k] ? weight(k, d) : 0.0);
+    tables_ = static_cast<std::size_t>((side + 7) / 8);
+    const std::size_t stride = 3 * count_;
+    table_.assign(tables_ * 256 * stride, 0.0);
+    for (std::size_t c = 0; c < tables_; ++c)
+      for (int bits_set = 0; bits_set < 256; ++bits_set) {
+        double* e = table_.data() + (c * 256 + static_cast<std::size_t>(bits_set)) * stride;
+        for (std::size_t k = 0; k < count_; ++k)
+          for (int i = 0; i < 8; ++i) {
+            const int dx = static_cast<int>(8 * c) + i - reach_max_;
+            if (!(bits_set >> i & 1) || std::abs(dx) > reach_[k]) continue;
+            const double w = weight(k, dx);
+            e[3 * k] += w, e[3 * k + 1] += w * dx, e[3 * k + 2] += w * dx * dx;
+          }
+      }
+  }
+
+  // False beyond max_reach or max_scales: sum() must not be called then.
+  bool usable() const { return usable_; }
+  // Tables a row reads: the cost of a row (MomentScale's cost model).
+  std::size_t tables() const { return tables_; }
+
+  // The moments of the one scale at (x, y, z) (for sums of a single scale).
+  LocalMoments sum_one(int x, int y, int z) const {
+    LocalMoments m;
+    sum_scales<1>(x, y, z, &m);
+    return m;
+  }
+  // The moments of every scale at (x, y, z), out[0 .. scales).
+  void sum(int x, int y, int z, std::array<LocalMoments, max_scales>& out) const { sum(x, y, z, out.data()); }
+
+ private:
+  void sum(int x, int y, int z, LocalMoments* out) const {
+    switch (count_) {
+      case 1:
+        return sum_scales<1>(x, y, z, out);
+      case 2:
+        return sum_scales<2>(x, y, z, out);
+      default:
+        return sum_scales<3>(x, y, z, out);
+    }
+  }
+
+  // sum() for N scales (the count fixed at compile time, so that the per-row loops unroll).
+  template <std::size_t N>
+  void sum_scales(int x, int y, int z, LocalMoments* out) const {
+    const int reach = reach_max_;
+    const std::uint64_t row_mask = (std::uint64_t{1} << (2 * reach + 1)) - 1;
+    for (std::size_t k = 0; k < N; ++k) out[k] = LocalMoments{};
+    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
+      double partial[N][6] = {};  // per scale: Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1), wy·dy²·s0
+      for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface_.ny() - 1 - y); ++dy) {
+        const std::uint64_t row = bits_.window(x - reach, y + dy, z + dz) & row_mask;
+        if (!row) continue;
+        double sums[3 * N] = {};
+        for (std::size_t c = 0; c < tables_; ++c) {
+          const double* e = table_.data() + (c * 256 + ((row >> (8 * c)) & 0xFF)) * (3 * N);
+          for (std::size_t v = 0; v < 3 * N; ++v) sums[v] += e[v];
+        }
+        for (std::size_t k = 0; k < N; ++k) {
+          const double w = weight_[k][static_cast<std::size_t>(dy + reach)];
+          const double wd = w * dy, wdd = wd * dy;
+          const double s0 = sums[3 * k], s1 = sums[3 * k + 1], s2 = sums[3 * k + 2];
+          double* p = partial[k];
+          p[0] += w * s0, p[1] += w * s1, p[2] += w * s2, p[3] += wd * s0, p[4] += wd * s1, p[5] += wdd * s0;
+        }
+      }
+      for (std::size_t k = 0; k < N; ++k) {
+        const double w = weight_[k][static_cast<std::size_t>(dz + reach)];
+        if (w == 0) continue;
+        const double* p = partial[k];
+        const double wd = w * dz, wdd = wd * dz;
+        LocalMoments& m = out[k];
+        m.mass += w * p[0];
+        m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
+        m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
+        m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
+      }
+    }
+  }
+
+  const OccupancyBits& bits_;
+  const Surface& surface_;
+  std::size_t count_;
+  int reach_[max_scales] = {};
+  int reach_max_ = 0;
+  bool usable_ = false;
+  std::vector<double> weight_[max_scales];  // b_k(d) for d in [−reach_max, reach_max], 0 past its reach
+  std::size_t tables_ = 0;                  // per 8 cells of a row
+  std::vector<double> table_;               // per table and byte of occupancy: (s0, s1, s2) of each scale
+};
+
+}  // namespace voxnorm::detail

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <cstring>
 #include <span>
 #include <vector>
 
@@ -61,8 +62,12 @@ class DirectSums {
     for (std::size_t k = 0; k < count_; ++k)
       for (int d = -reach_max_; d <= reach_max_; ++d)
         weight_[k].push_back(std::abs(d) <= reach_[k] ? weight(k, d) : 0.0);
+    // Scales side by side in lanes (count 3: 4 lanes, the last 0), so that a row's work is a
+    // few operations on short vectors: per table entry s0, s1, s2 of every lane; per dy the
+    // weights w, w·dy, w·dy² of every lane.
+    lanes_ = count_ == 3 ? 4 : count_;
     tables_ = static_cast<std::size_t>((side + 7) / 8);
-    const std::size_t stride = 3 * count_;
+    const std::size_t stride = 3 * lanes_;
     table_.assign(tables_ * 256 * stride, 0.0);
     for (std::size_t c = 0; c < tables_; ++c)
       for (int bits_set = 0; bits_set < 256; ++bits_set) {
@@ -72,9 +77,17 @@ class DirectSums {
             const int dx = static_cast<int>(8 * c) + i - reach_max_;
             if (!(bits_set >> i & 1) || std::abs(dx) > reach_[k]) continue;
             const double w = weight(k, dx);
-            e[3 * k] += w, e[3 * k + 1] += w * dx, e[3 * k + 2] += w * dx * dx;
+            e[k] += w, e[lanes_ + k] += w * dx, e[2 * lanes_ + k] += w * dx * dx;
           }
       }
+    row_weights_.assign(static_cast<std::size_t>(side) * stride, 0.0);
+    for (int d = -reach_max_; d <= reach_max_; ++d) {
+      double* r = row_weights_.data() + static_cast<std::size_t>(d + reach_max_) * stride;
+      for (std::size_t k = 0; k < count_; ++k) {
+        const double w = weight_[k][static_cast<std::size_t>(d + reach_max_)], wd = w * d;
+        r[k] = w, r[lanes_ + k] = wd, r[2 * lanes_ + k] = wd * d;
+      }
+    }
   }
 
   // False beyond max_reach or max_scales: sum() must not be called then.
@@ -85,7 +98,7 @@ class DirectSums {
   // The moments of the one scale at (x, y, z) (for sums of a single scale).
   LocalMoments sum_one(int x, int y, int z) const {
     LocalMoments m;
-    sum_scales<1>(x, y, z, &m);
+    sum_one_scale(x, y, z, &m);
     return m;
   }
   // The moments of every scale at (x, y, z), out[0 .. scales).
@@ -95,42 +108,66 @@ class DirectSums {
   void sum(int x, int y, int z, LocalMoments* out) const {
     switch (count_) {
       case 1:
-        return sum_scales<1>(x, y, z, out);
+        return sum_one_scale(x, y, z, out);
       case 2:
-        return sum_scales<2>(x, y, z, out);
+        return sum_two_scales(x, y, z, out);
       default:
-        return sum_scales<3>(x, y, z, out);
+        return sum_three_scales(x, y, z, out);
     }
   }
 
-  // sum() for N scales (the count fixed at compile time, so that the per-row loops unroll).
-  template <std::size_t N>
-  void sum_scales(int x, int y, int z, LocalMoments* out) const {
+  // Two doubles (a GCC and Clang vector extension; SSE2 registers on x86-64): the scales'
+  // lanes side by side, two at a time.
+  typedef double Double2 __attribute__((vector_size(16)));
+
+  // sum() for N scales (the count fixed at compile time), the lanes of the rows' work in vectors
+  // of type V (W doubles each, or plain doubles for W = 1). Every lane does the same operations in
+  // the same order as a sum of its scale alone would: the vectors change no result.
+  template <std::size_t N, typename V, std::size_t W>
+  [[gnu::always_inline]] inline void sum_scales(int x, int y, int z, LocalMoments* out) const {
+    constexpr std::size_t L = N == 3 ? 4 : N;  // lanes_
+    constexpr std::size_t NV = (L + W - 1) / W;
+    static_assert(NV * W == L);
+    auto add = [](V& v, const double* p) {  // v += p[0 .. W)
+      V t;
+      std::memcpy(&t, p, sizeof t);
+      v += t;
+    };
     const int reach = reach_max_;
     const std::uint64_t row_mask = (std::uint64_t{1} << (2 * reach + 1)) - 1;
     for (std::size_t k = 0; k < N; ++k) out[k] = LocalMoments{};
     for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
-      double partial[N][6] = {};  // per scale: Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1), wy·dy²·s0
+      // Per lane (scale): Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1), wy·dy²·s0.
+      V partial[6][NV] = {};
       for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface_.ny() - 1 - y); ++dy) {
         const std::uint64_t row = bits_.window(x - reach, y + dy, z + dz) & row_mask;
         if (!row) continue;
-        double sums[3 * N] = {};
+        V sums[3][NV] = {};  // Σ b(dx)·inside·dxᵏ, k = 0, 1, 2, of every lane
         for (std::size_t c = 0; c < tables_; ++c) {
-          const double* e = table_.data() + (c * 256 + ((row >> (8 * c)) & 0xFF)) * (3 * N);
-          for (std::size_t v = 0; v < 3 * N; ++v) sums[v] += e[v];
+          const double* e = table_.data() + (c * 256 + ((row >> (8 * c)) & 0xFF)) * (3 * L);
+          for (std::size_t q = 0; q < 3; ++q)
+            for (std::size_t v = 0; v < NV; ++v) add(sums[q][v], e + q * L + v * W);
         }
-        for (std::size_t k = 0; k < N; ++k) {
-          const double w = weight_[k][static_cast<std::size_t>(dy + reach)];
-          const double wd = w * dy, wdd = wd * dy;
-          const double s0 = sums[3 * k], s1 = sums[3 * k + 1], s2 = sums[3 * k + 2];
-          double* p = partial[k];
-          p[0] += w * s0, p[1] += w * s1, p[2] += w * s2, p[3] += wd * s0, p[4] += wd * s1, p[5] += wdd * s0;
+        const double* row_weight = row_weights_.data() + static_cast<std::size_t>(dy + reach) * (3 * L);
+        for (std::size_t v = 0; v < NV; ++v) {
+          V w[3] = {};  // w, w·dy, w·dy²
+          for (std::size_t q = 0; q < 3; ++q) add(w[q], row_weight + q * L + v * W);
+          partial[0][v] += w[0] * sums[0][v], partial[1][v] += w[0] * sums[1][v];
+          partial[2][v] += w[0] * sums[2][v], partial[3][v] += w[1] * sums[0][v];
+          partial[4][v] += w[1] * sums[1][v], partial[5][v] += w[2] * sums[0][v];
         }
       }
       for (std::size_t k = 0; k < N; ++k) {
         const double w = weight_[k][static_cast<std::size_t>(dz + reach)];
         if (w == 0) continue;
-        const double* p = partial[k];
+        double p[6];
+        for (std::size_t j = 0; j < 6; ++j) {
+          if constexpr (W == 1) {
+            p[j] = partial[j][k];
+          } else {
+            p[j] = partial[j][k / W][k % W];
+          }
+        }
         const double wd = w * dz, wdd = wd * dz;
         LocalMoments& m = out[k];
         m.mass += w * p[0];
@@ -140,6 +177,13 @@ class DirectSums {
       }
     }
   }
+  void sum_one_scale(int x, int y, int z, LocalMoments* out) const { sum_scales<1, double, 1>(x, y, z, out); }
+  void sum_two_scales(int x, int y, int z, LocalMoments* out) const {
+    sum_scales<2, Double2, 2>(x, y, z, out);
+  }
+  void sum_three_scales(int x, int y, int z, LocalMoments* out) const {
+    sum_scales<3, Double2, 2>(x, y, z, out);
+  }
 
   const OccupancyBits& bits_;
   const Surface& surface_;
@@ -148,8 +192,10 @@ class DirectSums {
   int reach_max_ = 0;
   bool usable_ = false;
   std::vector<double> weight_[max_scales];  // b_k(d) for d in [−reach_max, reach_max], 0 past its reach
+  std::size_t lanes_ = 0;                   // scales side by side, padded (see the constructor)
   std::size_t tables_ = 0;                  // per 8 cells of a row
-  std::vector<double> table_;               // per table and byte of occupancy: (s0, s1, s2) of each scale
+  std::vector<double> table_;               // per table and byte of occupancy: s0, s1, s2, each of every lane
+  std::vector<double> row_weights_;  // per dy in [−reach_max, reach_max]: w, w·dy, w·dy², each of every lane
 };
 
 }  // namespace voxnorm::detail

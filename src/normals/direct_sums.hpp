@@ -123,7 +123,8 @@ class DirectSums {
   // sum() for N scales (the count fixed at compile time), the lanes of the rows' work in vectors
   // of type V (W doubles each, or plain doubles for W = 1). Every lane does the same operations in
   // the same order as a sum of its scale alone would: the vectors change no result.
-  template <std::size_t N, typename V, std::size_t W>
+  // T: the tables a row reads, when fixed at compile time (0: tables_).
+  template <std::size_t N, typename V, std::size_t W, std::size_t T>
   [[gnu::always_inline]] inline void sum_scales(int x, int y, int z, LocalMoments* out) const {
     constexpr std::size_t L = N == 3 ? 4 : N;  // lanes_
     constexpr std::size_t NV = (L + W - 1) / W;
@@ -143,7 +144,7 @@ class DirectSums {
         const std::uint64_t row = bits_.window(x - reach, y + dy, z + dz) & row_mask;
         if (!row) continue;
         V sums[3][NV] = {};  // Σ b(dx)·inside·dxᵏ, k = 0, 1, 2, of every lane
-        for (std::size_t c = 0; c < tables_; ++c) {
+        for (std::size_t c = 0; c < (T ? T : tables_); ++c) {
           const double* e = table_.data() + (c * 256 + ((row >> (8 * c)) & 0xFF)) * (3 * L);
           for (std::size_t q = 0; q < 3; ++q)
             for (std::size_t v = 0; v < NV; ++v) add(sums[q][v], e + q * L + v * W);
@@ -177,12 +178,18 @@ class DirectSums {
       }
     }
   }
-  void sum_one_scale(int x, int y, int z, LocalMoments* out) const { sum_scales<1, double, 1>(x, y, z, out); }
+  // Most reaches (up to 7: σ up to about 3 for `default`) read two tables a row.
+  void sum_one_scale(int x, int y, int z, LocalMoments* out) const {
+    if (tables_ == 2) return sum_scales<1, double, 1, 2>(x, y, z, out);
+    sum_scales<1, double, 1, 0>(x, y, z, out);
+  }
   void sum_two_scales(int x, int y, int z, LocalMoments* out) const {
-    sum_scales<2, Double2, 2>(x, y, z, out);
+    if (tables_ == 2) return sum_scales<2, Double2, 2, 2>(x, y, z, out);
+    sum_scales<2, Double2, 2, 0>(x, y, z, out);
   }
   void sum_three_scales(int x, int y, int z, LocalMoments* out) const {
-    sum_scales<3, Double2, 2>(x, y, z, out);
+    if (tables_ == 2) return sum_scales<3, Double2, 2, 2>(x, y, z, out);
+    sum_scales<3, Double2, 2, 0>(x, y, z, out);
   }
 
   const OccupancyBits& bits_;

@@ -11,6 +11,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 
 #include "common/parallel.hpp"
 #include "estimators.hpp"
@@ -107,29 +108,36 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
   if (share == 0) return own;
   Vec3 sum{0, 0, 0};
   double smallest_dot = 1;
-  for_neighbours(rows, p, [&](std::size_t j, int, int, int, int d2) {
+  // With `face`, the face sums are gathered in the same walk (used only where the walk finds an
+  // edge, which on mechanical models is most voxels). They go to a local, stored once per voxel:
+  // the caller's FaceSums lives on its stack, near what other threads read (measured on the
+  // smooth shapes: storing into it per neighbour made 2 threads about 25 % slower).
+  FaceSums f;
+  auto visit = [&](std::size_t j, int dx, int dy, int dz, int d2, auto gather_face) {
     const Vec3& other = normals[j];
     const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
     if (agreement > -0.5) smallest_dot = std::min(smallest_dot, agreement);
-    const double w = (d2 == 0 ? 1 : share) * spatial_[static_cast<std::size_t>(d2)] * angular(1 - agreement);
+    const double spatial = spatial_[static_cast<std::size_t>(d2)];
+    const double w = (d2 == 0 ? 1 : share) * spatial * angular(1 - agreement);
     sum[0] += w * other[0], sum[1] += w * other[1], sum[2] += w * other[2];
-  });
+    if constexpr (decltype(gather_face)::value) {
+      if (agreement < cos_face_) return;
+      f.total += spatial, ++f.count;
+      f.mean[0] += spatial * dx, f.mean[1] += spatial * dy, f.mean[2] += spatial * dz;
+      f.second[0] += spatial * dx * dx, f.second[1] += spatial * dy * dy, f.second[2] += spatial * dz * dz;
+      f.second[3] += spatial * dx * dy, f.second[4] += spatial * dx * dz, f.second[5] += spatial * dy * dz;
+    }
+  };
   if (face) {
-    // Gathered in a local and stored once per voxel: the caller's FaceSums lives on its stack,
-    // near what other threads read (measured on the smooth shapes: storing into it per neighbour
-    // made 2 threads about 25 % slower). Only next to an edge: a second walk over the same rows.
-    FaceSums f;
+    for_neighbours(rows, p, [&](std::size_t j, int dx, int dy, int dz, int d2) {
+      visit(j, dx, dy, dz, d2, std::true_type{});
+    });
     f.smallest_dot = smallest_dot;
-    if (smallest_dot < cos_edge_)
-      for_neighbours(rows, p, [&](std::size_t j, int dx, int dy, int dz, int d2) {
-        if (dot(own, normals[j]) < cos_face_) return;
-        const double v = spatial_[static_cast<std::size_t>(d2)];
-        f.total += v, ++f.count;
-        f.mean[0] += v * dx, f.mean[1] += v * dy, f.mean[2] += v * dz;
-        f.second[0] += v * dx * dx, f.second[1] += v * dy * dy, f.second[2] += v * dz * dz;
-        f.second[3] += v * dx * dy, f.second[4] += v * dx * dz, f.second[5] += v * dy * dz;
-      });
     *face = f;
+  } else {
+    for_neighbours(rows, p, [&](std::size_t j, int dx, int dy, int dz, int d2) {
+      visit(j, dx, dy, dz, d2, std::false_type{});
+    });
   }
   const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
   return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;

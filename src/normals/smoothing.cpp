@@ -38,7 +38,7 @@ ShellRows::ShellRows(const Surface& surface) : surface_(surface), shell_(surface
       word_rank_[r * words_ + w] = before;
       std::uint64_t word;
       std::memcpy(&word, bytes_.data() + r * row_bytes_ + 8 * w, sizeof word);
-      before += static_cast<std::uint32_t>(std::popcount(word));
+      before += static_cast<std::uint32_t>(bit_count(word));
     }
   }
 }

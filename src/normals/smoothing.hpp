@@ -49,8 +49,15 @@ class ShellRows {
     std::memcpy(&word, bytes_.data() + r * row_bytes_ + 8 * (bit >> 6), sizeof word);
     if constexpr (std::endian::native == std::endian::big) word = __builtin_bswap64(word);
     const std::uint64_t below = (std::uint64_t{1} << (bit & 63)) - 1;
-    return begin_[r] + word_rank_[r * words_ + (bit >> 6)] +
-           static_cast<std::size_t>(std::popcount(word & below));
+    return begin_[r] + word_rank_[r * words_ + (bit >> 6)] + bit_count(word & below);
+  }
+  // The set bits of a word: a few shifts and adds, where std::popcount would call libgcc on a
+  // baseline x86-64 build (no POPCNT instruction).
+  static std::size_t bit_count(std::uint64_t v) {
+    v -= (v >> 1) & 0x5555555555555555u;
+    v = (v & 0x3333333333333333u) + ((v >> 2) & 0x3333333333333333u);
+    v = (v + (v >> 4)) & 0x0f0f0f0f0f0f0f0fu;
+    return static_cast<std::size_t>((v * 0x0101010101010101u) >> 56);
   }
   const std::vector<std::array<int, 3>>& shell() const { return shell_; }
   int nx() const { return surface_.nx(); }

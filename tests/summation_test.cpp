@@ -92,5 +92,37 @@ TEST(OccupancyBits, WindowsAreTheInsideCellsAndOutsideBeyondTheGrid) {
   EXPECT_GT(set, 0u);
 }
 
+// The orientation ball's outside cells summed from the bit rows equal gather_outside's cell by
+// cell sums (to rounding: the order differs), near the grid's faces and around an enclosed
+// cavity (inside, so never counted) too.
+TEST(BallOutside, SumsEqualGatherOutside) {
+  const VoxelGrid shell = digitize(
+      [](const Vec3& p) {
+        const double r = std::hypot(p[0] - 7.3, p[1] - 6.8, p[2] - 7.1);
+        return std::max(r - 6.5, 2.5 - r);  // a ball with a hollow middle
+      },
+      15, 14, 15, [](int, int, int) { return std::uint8_t{1}; });
+  const Surface surface(shell, ShellPolicy::shell26);
+  const detail::OccupancyBits bits(surface, 2);
+  for (double radius : {1.7, 3.54, 4.0}) {
+    const detail::BallOutside fast(bits, surface, radius);
+    const auto ball = detail::ball_offsets(radius);
+    std::size_t checked = 0;
+    for (int z = 0; z < surface.nz(); ++z)
+      for (int y = 0; y < surface.ny(); ++y)
+        for (int x = 0; x < surface.nx(); ++x) {
+          if (!surface.inside(x, y, z)) continue;
+          detail::OutsideCells a, b;
+          detail::gather_outside(surface, ball, x, y, z, a);
+          fast.gather(x, y, z, b);
+          const double tolerance = 1e-12 * std::max(1.0, a.magnitude);
+          ASSERT_NEAR(a.magnitude, b.magnitude, tolerance) << x << " " << y << " " << z << " r " << radius;
+          for (int k = 0; k < 3; ++k) ASSERT_NEAR(a.sum[k], b.sum[k], tolerance) << x << " " << y << " " << z;
+          ++checked;
+        }
+    EXPECT_GT(checked, 500u);
+  }
+}
+
 }  // namespace
 }  // namespace voxnorm

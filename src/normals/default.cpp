@@ -177,7 +177,7 @@ class MomentScale {
     flat_moment_ = half * total * total;
     const DirectSums::Scale self[] = {{reach_, &weights_}};
     own_sums_.emplace(bits, surface, self);
-    orientation_ball_ = ball_offsets(std::min(orientation_radius, 4.0));
+    outside_.emplace(bits, surface, std::min(orientation_radius, 4.0));
 
     // Cost of each way of summing, in units of one neighbourhood cell visited by the direct sum
     // cell by cell, about 1.8 ns (constants measured on this machine, ta_omcv, one thread). The
@@ -379,7 +379,7 @@ class MomentScale {
     }
     // The sign comes from the outside cells around the voxel, never from the mass moment: on a
     // thin curved shell the moment leans toward the convex side whichever side the voxel is on.
-    if (!gathered) gather_outside(surface_, orientation_ball_, x, y, z, outside);
+    if (!gathered) outside_->gather(x, y, z, outside);
     gathered = true;
     const Vec3 plane_normal = orient_by_outside(outside, smallest_eigenvector(covariance));
     if (dot(plane_normal, mass_normal) <= 0) return plane_normal;
@@ -403,7 +403,7 @@ class MomentScale {
   std::vector<double> weights_;
   std::optional<DirectSums> own_sums_;  // the direct path's tables
   double flat_moment_ = 0;
-  std::vector<BallOffset> orientation_ball_;
+  std::optional<BallOutside> outside_;  // the orientation ball's outside cells
   Summation strategy_ = Summation::direct;
   std::vector<int> slot_;  // per cell: its index among the targets, or −1
   std::vector<std::array<double, 10>> target_fields_;

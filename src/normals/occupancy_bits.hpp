@@ -3,12 +3,15 @@
 // neighbourhood row costs a load and a shift instead of one branch per cell.
 #pragma once
 
+#include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <vector>
 
 #include "common/parallel.hpp"
+#include "estimators.hpp"
 #include "voxnorm/surface.hpp"
 
 namespace voxnorm::detail {
@@ -54,6 +57,60 @@ class OccupancyBits {
   int nx_, ny_, nz_;
   std::size_t row_bytes_;
   std::vector<std::uint8_t> bytes_;
+};
+
+// gather_outside from the occupancy bits: the outside cells of a ball around a voxel (every
+// cell not inside, within the grid or beyond it) weighted by 1/|d|⁴, summed a ball row at a
+// time from one window of bits per row instead of a branch per cell.
+class BallOutside {
+ public:
+  // The ball of ball_offsets(radius); radius ≤ (window_cells − 1) / 2.
+  BallOutside(const OccupancyBits& bits, const Surface& surface, double radius)
+      : bits_(bits), nx_(surface.nx()), ny_(surface.ny()), nz_(surface.nz()) {
+    const int reach = static_cast<int>(std::floor(std::min(radius, (OccupancyBits::window_cells - 1) / 2.0)));
+    for (int dz = -reach; dz <= reach; ++dz)
+      for (int dy = -reach; dy <= reach; ++dy) {
+        const double rest = radius * radius - dy * dy - dz * dz;
+        if (rest < 0) continue;
+        const int half = std::min(reach, static_cast<int>(std::floor(std::sqrt(rest))));
+        rows_.push_back({dy, dz, half, weight_.size()});
+        for (int dx = -half; dx <= half; ++dx) {
+          const double d2 = double(dx) * dx + dy * dy + dz * dz;
+          const double w = d2 > 0 && d2 <= radius * radius ? 1.0 / (d2 * d2) : 0.0;
+          weight_.push_back(w);
+          length_weight_.push_back(std::sqrt(d2) * w);
+        }
+      }
+  }
+
+  void gather(int x, int y, int z, OutsideCells& cells) const {
+    cells = OutsideCells{};
+    for (const Row& row : rows_) {
+      const int py = y + row.dy, pz = z + row.dz;
+      const std::uint64_t mask = (std::uint64_t{1} << (2 * row.half + 1)) - 1;
+      std::uint64_t outside = mask;  // rows beyond the grid: all outside
+      if (py >= 0 && pz >= 0 && py < ny_ && pz < nz_) outside &= ~bits_.window(x - row.half, py, pz);
+      const double* w = weight_.data() + row.first;
+      const double* lw = length_weight_.data() + row.first;
+      for (; outside; outside &= outside - 1) {
+        const int b = std::countr_zero(outside);
+        const double wb = w[b];
+        cells.sum[0] += (b - row.half) * wb, cells.sum[1] += row.dy * wb, cells.sum[2] += row.dz * wb;
+        cells.magnitude += lw[b];
+      }
+    }
+  }
+
+ private:
+  struct Row {
+    int dy, dz, half;
+    std::size_t first;  // index of the row's dx = −half in weight_
+  };
+  const OccupancyBits& bits_;
+  int nx_, ny_, nz_;
+  std::vector<Row> rows_;
+  std::vector<double> weight_,
+      length_weight_;  // per row, dx = −half .. half: 1/|d|⁴ and |d|/|d|⁴ (0 at d = 0)
 };
 
 }  // namespace voxnorm::detail

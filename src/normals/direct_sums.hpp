@@ -101,6 +101,16 @@ class DirectSums {
     sum_one_scale(x, y, z, &m);
     return m;
   }
+  // The mass and first moment of the one scale at (x, y, z) (its second moments are left 0).
+  LocalMoments first_one(int x, int y, int z) const {
+    LocalMoments m;
+    if (tables_ == 2) {
+      sum_scales<1, double, 1, 2, false>(x, y, z, &m);
+    } else {
+      sum_scales<1, double, 1, 0, false>(x, y, z, &m);
+    }
+    return m;
+  }
   // The moments of every scale at (x, y, z), out[0 .. scales).
   void sum(int x, int y, int z, std::array<LocalMoments, max_scales>& out) const { sum(x, y, z, out.data()); }
 
@@ -123,9 +133,11 @@ class DirectSums {
   // sum() for N scales (the count fixed at compile time), the lanes of the rows' work in vectors
   // of type V (W doubles each, or plain doubles for W = 1). Every lane does the same operations in
   // the same order as a sum of its scale alone would: the vectors change no result.
-  // T: the tables a row reads, when fixed at compile time (0: tables_).
-  template <std::size_t N, typename V, std::size_t W, std::size_t T>
+  // T: the tables a row reads, when fixed at compile time (0: tables_). Without Second, only the
+  // mass and the first moment are summed (the second moments stay 0).
+  template <std::size_t N, typename V, std::size_t W, std::size_t T, bool Second = true>
   [[gnu::always_inline]] inline void sum_scales(int x, int y, int z, LocalMoments* out) const {
+    constexpr std::size_t Q = Second ? 3 : 2;  // the powers of dx a row's sums need
     constexpr std::size_t L = N == 3 ? 4 : N;  // lanes_
     constexpr std::size_t NV = (L + W - 1) / W;
     static_assert(NV * W == L);
@@ -146,16 +158,19 @@ class DirectSums {
         V sums[3][NV] = {};  // Σ b(dx)·inside·dxᵏ, k = 0, 1, 2, of every lane
         for (std::size_t c = 0; c < (T ? T : tables_); ++c) {
           const double* e = table_.data() + (c * 256 + ((row >> (8 * c)) & 0xFF)) * (3 * L);
-          for (std::size_t q = 0; q < 3; ++q)
+          for (std::size_t q = 0; q < Q; ++q)
             for (std::size_t v = 0; v < NV; ++v) add(sums[q][v], e + q * L + v * W);
         }
         const double* row_weight = row_weights_.data() + static_cast<std::size_t>(dy + reach) * (3 * L);
         for (std::size_t v = 0; v < NV; ++v) {
           V w[3] = {};  // w, w·dy, w·dy²
-          for (std::size_t q = 0; q < 3; ++q) add(w[q], row_weight + q * L + v * W);
+          for (std::size_t q = 0; q < Q; ++q) add(w[q], row_weight + q * L + v * W);
           partial[0][v] += w[0] * sums[0][v], partial[1][v] += w[0] * sums[1][v];
-          partial[2][v] += w[0] * sums[2][v], partial[3][v] += w[1] * sums[0][v];
-          partial[4][v] += w[1] * sums[1][v], partial[5][v] += w[2] * sums[0][v];
+          partial[3][v] += w[1] * sums[0][v];
+          if constexpr (Second) {
+            partial[2][v] += w[0] * sums[2][v];
+            partial[4][v] += w[1] * sums[1][v], partial[5][v] += w[2] * sums[0][v];
+          }
         }
       }
       for (std::size_t k = 0; k < N; ++k) {
@@ -173,6 +188,7 @@ class DirectSums {
         LocalMoments& m = out[k];
         m.mass += w * p[0];
         m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
+        if constexpr (!Second) continue;
         m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
         m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
       }

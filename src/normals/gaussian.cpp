@@ -24,7 +24,7 @@ class GaussianEstimator : public Estimator {
   Vec3 normal_at(int x, int y, int z, Scratch&) const override {
     Vec3 sum{0, 0, 0};
     if (sums_->usable()) {
-      const LocalMoments m = sums_->sum_one(x, y, z);
+      const LocalMoments m = sums_->first_one(x, y, z);
       sum = {-m.first[0], -m.first[1], -m.first[2]};
     } else {  // a radius beyond the tables' reach: the same sum cell by cell
       for (int dz = std::max(-reach_, -z); dz <= std::min(reach_, surface_.nz() - 1 - z); ++dz)

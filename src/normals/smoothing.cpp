@@ -76,19 +76,18 @@ template <typename Visit>
 void FeatureSmoothing::for_neighbours(const ShellRows& rows, const std::array<int, 3>& p, Visit visit) const {
   const int reach = static_cast<int>(std::floor(radius_));
   const int side = 2 * reach + 1;
-  for (int dz = -reach; dz <= reach; ++dz) {
-    const int z = p[2] + dz;
-    if (z < 0 || z >= rows.nz()) continue;
-    for (int dy = -reach; dy <= reach; ++dy) {
-      const int y = p[1] + dy;
-      const std::size_t offset = static_cast<std::size_t>((dz + reach) * side + dy + reach);
-      if (y < 0 || y >= rows.ny() || half_width_[offset] < 0) continue;
+  const int dy0 = std::max(-reach, -p[1]), dy1 = std::min(reach, rows.ny() - 1 - p[1]);
+  for (int dz = std::max(-reach, -p[2]); dz <= std::min(reach, rows.nz() - 1 - p[2]); ++dz) {
+    std::size_t r = rows.row(p[1] + dy0, p[2] + dz);  // consecutive in dy
+    std::size_t offset = static_cast<std::size_t>((dz + reach) * side + dy0 + reach);
+    for (int dy = dy0; dy <= dy1; ++dy, ++r, ++offset) {
       // The row's shell voxels within ±half of p.x: bits of one window, in shell order.
       const int half = half_width_[offset];
-      std::uint64_t run = rows.window(p[0] - half, y, z) & row_mask_[offset];
+      if (half < 0) continue;
+      std::uint64_t run = rows.window_in(r, p[0] - half) & row_mask_[offset];
       if (!run) continue;
       const int across = dy * dy + dz * dz;
-      for (std::size_t j = rows.first_at(p[0] - half, y, z); run; run &= run - 1, ++j) {
+      for (std::size_t j = rows.first_in(r, p[0] - half); run; run &= run - 1, ++j) {
         const int dx = std::countr_zero(run) - half;
         visit(j, dx, dy, dz, dx * dx + across);
       }

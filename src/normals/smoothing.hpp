@@ -34,17 +34,24 @@ class ShellRows {
   }
   // Bit i is whether (x0 + i, y, z) is a shell voxel, for i < window_cells (cells beyond the grid
   // are not). Needs −padding ≤ x0 ≤ nx and y, z inside the grid.
-  std::uint64_t window(int x0, int y, int z) const {
+  std::uint64_t window(int x0, int y, int z) const { return window_in(row(y, z), x0); }
+  // Index in surface.shell() of the first shell voxel of row (y, z) at or after x0 (same bounds).
+  std::size_t first_at(int x0, int y, int z) const { return first_in(row(y, z), x0); }
+  // The same by row index (y + ny·z; rows of one z are consecutive).
+  std::size_t row(int y, int z) const {
+    return static_cast<std::size_t>(y) +
+           static_cast<std::size_t>(surface_.ny()) * static_cast<std::size_t>(z);
+  }
+  std::uint64_t window_in(std::size_t r, int x0) const {
     const std::size_t bit = static_cast<std::size_t>(x0 + padding);
-    const std::uint8_t* p = bytes_.data() + row(y, z) * row_bytes_ + (bit >> 3);
+    const std::uint8_t* p = bytes_.data() + r * row_bytes_ + (bit >> 3);
     std::uint64_t w;
     std::memcpy(&w, p, sizeof w);
     if constexpr (std::endian::native == std::endian::big) w = __builtin_bswap64(w);
     return w >> (bit & 7);
   }
-  // Index in surface.shell() of the first shell voxel of row (y, z) at or after x0 (same bounds).
-  std::size_t first_at(int x0, int y, int z) const {
-    const std::size_t r = row(y, z), bit = static_cast<std::size_t>(x0 + padding);
+  std::size_t first_in(std::size_t r, int x0) const {
+    const std::size_t bit = static_cast<std::size_t>(x0 + padding);
     std::uint64_t word;
     std::memcpy(&word, bytes_.data() + r * row_bytes_ + 8 * (bit >> 6), sizeof word);
     if constexpr (std::endian::native == std::endian::big) word = __builtin_bswap64(word);
@@ -65,10 +72,6 @@ class ShellRows {
   int nz() const { return surface_.nz(); }
 
  private:
-  std::size_t row(int y, int z) const {
-    return static_cast<std::size_t>(y) +
-           static_cast<std::size_t>(surface_.ny()) * static_cast<std::size_t>(z);
-  }
   const Surface& surface_;
   const std::vector<std::array<int, 3>>& shell_;
   std::vector<std::size_t> begin_;        // per row: index of its first shell voxel; one past the end last

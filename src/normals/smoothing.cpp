@@ -65,8 +65,17 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg)
   for (int dz = -reach; dz <= reach; ++dz)
     for (int dy = -reach; dy <= reach; ++dy) {
       const double rest = radius * radius - dy * dy - dz * dz;
-      half_width_.push_back(rest < 0 ? -1 : static_cast<int>(std::floor(std::sqrt(rest))));
-      row_mask_.push_back(rest < 0 ? 0 : (std::uint64_t{1} << (2 * half_width_.back() + 1)) - 1);
+      const int half = rest < 0 ? -1 : static_cast<int>(std::floor(std::sqrt(rest)));
+      half_width_.push_back(half);
+      row_mask_.push_back(rest < 0 ? 0 : (std::uint64_t{1} << (2 * half + 1)) - 1);
+      row_first_.push_back(terms_.size() / terms_per_cell);
+      for (int dx = -half; dx <= half; ++dx) {
+        if (dx == 0 && dy == 0 && dz == 0) centre_ = terms_.size() / terms_per_cell;
+        const double v = spatial_[static_cast<std::size_t>(dx * dx + dy * dy + dz * dz)];
+        for (double t : {v, v * dx, v * dy, v * dz, v * dx * dx, v * dy * dy, v * dz * dz, v * dx * dy,
+                         v * dx * dz, v * dy * dz})
+          terms_.push_back(t);
+      }
     }
   for (int k = 0; k <= angular_steps * angular_range + 1; ++k)
     angular_table_.push_back(std::exp(-double(k) / angular_steps));
@@ -86,11 +95,9 @@ void FeatureSmoothing::for_neighbours(const ShellRows& rows, const std::array<in
       if (half < 0) continue;
       std::uint64_t run = rows.window_in(r, p[0] - half) & row_mask_[offset];
       if (!run) continue;
-      const int across = dy * dy + dz * dz;
-      for (std::size_t j = rows.first_in(r, p[0] - half); run; run &= run - 1, ++j) {
-        const int dx = std::countr_zero(run) - half;
-        visit(j, dx, dy, dz, dx * dx + across);
-      }
+      const std::size_t first = row_first_[offset];
+      for (std::size_t j = rows.first_in(r, p[0] - half); run; run &= run - 1, ++j)
+        visit(j, first + static_cast<std::size_t>(std::countr_zero(run)));
     }
   }
 }
@@ -108,35 +115,36 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
   Vec3 sum{0, 0, 0};
   double smallest_dot = 1;
   // With `face`, the face sums are gathered in the same walk (used only where the walk finds an
-  // edge, which on mechanical models is most voxels). They go to a local, stored once per voxel:
+  // edge, which on mechanical models is most voxels): per cell of the ball its terms are
+  // tabulated (terms_). They go to locals, stored once per voxel:
   // the caller's FaceSums lives on its stack, near what other threads read (measured on the
   // smooth shapes: storing into it per neighbour made 2 threads about 25 % slower).
-  FaceSums f;
-  auto visit = [&](std::size_t j, int dx, int dy, int dz, int d2, auto gather_face) {
+  double face_sums[terms_per_cell] = {};  // total, mean, second as in FaceSums
+  int face_count = 0;
+  auto visit = [&](std::size_t j, std::size_t cell, auto gather_face) {
     const Vec3& other = normals[j];
     const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
     if (agreement > -0.5) smallest_dot = std::min(smallest_dot, agreement);
-    const double spatial = spatial_[static_cast<std::size_t>(d2)];
-    const double w = (d2 == 0 ? 1 : share) * spatial * angular(1 - agreement);
+    const double* terms = terms_.data() + cell * terms_per_cell;  // the cell's spatial weight first
+    const double w = (cell == centre_ ? 1 : share) * terms[0] * angular(1 - agreement);
     sum[0] += w * other[0], sum[1] += w * other[1], sum[2] += w * other[2];
     if constexpr (decltype(gather_face)::value) {
       if (agreement < cos_face_) return;
-      f.total += spatial, ++f.count;
-      f.mean[0] += spatial * dx, f.mean[1] += spatial * dy, f.mean[2] += spatial * dz;
-      f.second[0] += spatial * dx * dx, f.second[1] += spatial * dy * dy, f.second[2] += spatial * dz * dz;
-      f.second[3] += spatial * dx * dy, f.second[4] += spatial * dx * dz, f.second[5] += spatial * dy * dz;
+      for (std::size_t t = 0; t < terms_per_cell; ++t) face_sums[t] += terms[t];
+      ++face_count;
     }
   };
   if (face) {
-    for_neighbours(rows, p, [&](std::size_t j, int dx, int dy, int dz, int d2) {
-      visit(j, dx, dy, dz, d2, std::true_type{});
-    });
+    for_neighbours(rows, p, [&](std::size_t j, std::size_t cell) { visit(j, cell, std::true_type{}); });
+    FaceSums f;
+    f.total = face_sums[0];
+    for (int a = 0; a < 3; ++a) f.mean[a] = face_sums[1 + a];
+    for (int k = 0; k < 6; ++k) f.second[k] = face_sums[4 + k];
+    f.count = face_count;
     f.smallest_dot = smallest_dot;
     *face = f;
   } else {
-    for_neighbours(rows, p, [&](std::size_t j, int dx, int dy, int dz, int d2) {
-      visit(j, dx, dy, dz, d2, std::false_type{});
-    });
+    for_neighbours(rows, p, [&](std::size_t j, std::size_t cell) { visit(j, cell, std::false_type{}); });
   }
   const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
   return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;

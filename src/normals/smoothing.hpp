@@ -118,7 +118,13 @@ class FeatureSmoothing {
   std::vector<double> spatial_;          // by squared distance
   std::vector<int> half_width_;          // by row offset (dz, dy)
   std::vector<std::uint64_t> row_mask_;  // by row offset: the 2·half + 1 bits of the row's run
-  std::vector<double> angular_table_;    // exp(−k / angular_steps)
+  // Per cell of the ball, row by row (row_first_: a row offset's first cell, dx = −half), the
+  // spatial weight v and what a face neighbour there adds to FaceSums: v, v·d, v·dᵢ·dⱼ.
+  static constexpr std::size_t terms_per_cell = 10;
+  std::vector<std::size_t> row_first_;
+  std::vector<double> terms_;
+  std::size_t centre_ = 0;             // the cell d = 0
+  std::vector<double> angular_table_;  // exp(−k / angular_steps)
 };
 
 // Next to a sharp edge the moments, which integrate the solid around the voxel, lean toward the

@@ -1,4 +1,4 @@
-# libFuzzer targets fuzz_vxl and fuzz_hva (-DVOXNORM_FUZZ=ON with clang; scripts/fuzz.sh drives them).
+# libFuzzer targets fuzz_vxl, fuzz_hva and fuzz_normals (-DVOXNORM_FUZZ=ON with clang; scripts/fuzz.sh drives them).
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "VOXNORM_FUZZ needs clang for libFuzzer: configure with -DCMAKE_CXX_COMPILER=clang++")
 endif()
@@ -14,7 +14,7 @@ target_compile_options(voxnorm PRIVATE -fsanitize=fuzzer-no-link,${voxnorm_fuzz_
                        ${voxnorm_fuzz_compile_flags})
 target_link_options(voxnorm INTERFACE $<BUILD_INTERFACE:-fsanitize=${voxnorm_fuzz_sanitize}>)
 
-foreach(format vxl hva)
+foreach(format vxl hva normals)
   add_executable(fuzz_${format} fuzz_${format}.cpp)
   target_compile_options(fuzz_${format} PRIVATE -fsanitize=fuzzer,${voxnorm_fuzz_sanitize}
                          ${voxnorm_fuzz_compile_flags})

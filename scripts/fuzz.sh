@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# scripts/fuzz.sh [SECONDS]: builds fuzz_vxl and fuzz_hva with clang in build-fuzz and runs each for
+# scripts/fuzz.sh [SECONDS]: builds fuzz_vxl, fuzz_hva and fuzz_normals with clang in build-fuzz and runs each for
 # SECONDS (default 600), one after the other. Seeds and findings stay under build-fuzz.
 set -euo pipefail
 
@@ -12,12 +12,12 @@ shared_vxl="${VOXNORM_SHARED_DATA:-$repo/../shared/data}/vxl"
 # this build is for finding crashes.
 cmake -S "$repo" -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DVOXNORM_FUZZ=ON  -DVOXNORM_BUILD_TESTS=OFF -DVOXNORM_BUILD_BENCH=OFF
-cmake --build "$build" -j "${JOBS:-2}" --target fuzz_vxl fuzz_hva voxnorm_example
+cmake --build "$build" -j "${JOBS:-2}" --target fuzz_vxl fuzz_hva fuzz_normals voxnorm_example
 
 # Seed corpora: the example model, plus the real models beside the repository when they are there.
 # libFuzzer adds the inputs it finds interesting to these folders, so they must not be in the repository.
 corpus="$build/corpus"
-mkdir -p "$corpus/vxl" "$corpus/hva" "$build/seeds" "$build/artifacts"
+mkdir -p "$corpus/vxl" "$corpus/hva" "$corpus/normals" "$build/seeds" "$build/artifacts"
 "$build/apps/voxnorm/voxnorm-example" "$build/seeds/example.vxl"
 cp "$build/seeds/example.vxl" "$corpus/vxl/"
 cp "$build/seeds/example.hva" "$corpus/hva/"
@@ -32,7 +32,7 @@ echo "seeds: $(ls "$corpus/vxl" | wc -l) vxl, $(ls "$corpus/hva" | wc -l) hva"
 
 # A reader that takes seconds on one input has a bug just like one that crashes, hence -timeout.
 status=0
-for format in vxl hva; do
+for format in vxl hva normals; do
   target="fuzz_$format"
   log="$build/$target.log"
   echo "== $target for ${seconds}s (log: $log)"

@@ -95,14 +95,16 @@ class DirectSums {
   // Tables a row reads: the cost of a row (MomentScale's cost model).
   std::size_t tables() const { return tables_; }
 
-  // The moments of the one scale at (x, y, z) (for sums of a single scale).
+  // The moments of the first scale at (x, y, z) (made for sums of a single scale).
   LocalMoments sum_one(int x, int y, int z) const {
-    LocalMoments m;
-    sum_one_scale(x, y, z, &m);
-    return m;
+    std::array<LocalMoments, max_scales> m;
+    sum(x, y, z, m);
+    return m[0];
   }
-  // The mass and first moment of the one scale at (x, y, z) (its second moments are left 0).
+  // The mass and first moment of the first scale at (x, y, z); the second moments are left 0
+  // for a single scale's sums (and summed anyway for several).
   LocalMoments first_one(int x, int y, int z) const {
+    if (count_ != 1) return sum_one(x, y, z);
     LocalMoments m;
     if (tables_ == 2) {
       sum_scales<1, double, 1, 2, false>(x, y, z, &m);

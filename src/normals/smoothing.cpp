@@ -52,7 +52,7 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg)
     : radius_(std::min(radius, (ShellRows::window_cells - 1) / 2.0)) {  // a row's run fits one window
   radius = radius_;
   const double sigma = radius / 2;
-  spatial_inverse_ = 1 / (2 * sigma * sigma);
+  const double spatial_inverse = 1 / (2 * sigma * sigma);
   const double angle = angle_sigma_deg * M_PI / 180;
   // 1 − cos θ ≈ θ²/2, so exp(−(1 − cos θ)/(1 − cos σ)) ≈ exp(−θ²/(2σ²)) for small angles.
   angular_inverse_ = 1 / (1 - std::cos(angle));
@@ -60,7 +60,8 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg)
   cos_face_ = std::cos(feature_face_deg * M_PI / 180);
   cos_edge_ = std::cos(feature_edge_deg * M_PI / 180);
   const int reach = static_cast<int>(std::floor(radius));
-  for (int d2 = 0; d2 <= 3 * reach * reach; ++d2) spatial_.push_back(std::exp(-d2 * spatial_inverse_));
+  std::vector<double> spatial;  // by squared distance
+  for (int d2 = 0; d2 <= 3 * reach * reach; ++d2) spatial.push_back(std::exp(-d2 * spatial_inverse));
   // Per row offset (dy, dz): the largest |dx| inside the ball, or −1 when the row misses it.
   for (int dz = -reach; dz <= reach; ++dz)
     for (int dy = -reach; dy <= reach; ++dy) {
@@ -71,7 +72,7 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg)
       row_first_.push_back(terms_.size() / terms_per_cell);
       for (int dx = -half; dx <= half; ++dx) {
         if (dx == 0 && dy == 0 && dz == 0) centre_ = terms_.size() / terms_per_cell;
-        const double v = spatial_[static_cast<std::size_t>(dx * dx + dy * dy + dz * dz)];
+        const double v = spatial[static_cast<std::size_t>(dx * dx + dy * dy + dz * dz)];
         for (double t : {v, v * dx, v * dy, v * dz, v * dx * dx, v * dy * dy, v * dz * dz, v * dx * dy,
                          v * dx * dz, v * dy * dz})
           terms_.push_back(t);

@@ -114,8 +114,7 @@ class FeatureSmoothing {
   static constexpr int angular_steps = 64, angular_range = 20;
   template <typename Visit>
   void for_neighbours(const ShellRows& rows, const std::array<int, 3>& p, Visit visit) const;
-  double radius_, spatial_inverse_, angular_inverse_, full_share_disagreement_, cos_face_, cos_edge_;
-  std::vector<double> spatial_;          // by squared distance
+  double radius_, angular_inverse_, full_share_disagreement_, cos_face_, cos_edge_;
   std::vector<int> half_width_;          // by row offset (dz, dy)
   std::vector<std::uint64_t> row_mask_;  // by row offset: the 2·half + 1 bits of the row's run
   // Per cell of the ball, row by row (row_first_: a row offset's first cell, dx = −half), the

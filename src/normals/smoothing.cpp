@@ -24,21 +24,14 @@ ShellRows::ShellRows(const Surface& surface) : surface_(surface), shell_(surface
   begin_.assign(rows + 1, 0);
   for (const auto& p : shell_) ++begin_[row(p[1], p[2]) + 1];
   for (std::size_t r = 0; r < rows; ++r) begin_[r + 1] += begin_[r];
-  words_ = static_cast<std::size_t>((surface.nx() + 2 * padding + 63) / 64);
-  row_bytes_ = 8 * words_ + 8;
-  bytes_.assign(rows * row_bytes_, 0);
-  for (const auto& p : shell_) {
-    const std::size_t bit = static_cast<std::size_t>(p[0] + padding);
-    bytes_[row(p[1], p[2]) * row_bytes_ + (bit >> 3)] |= static_cast<std::uint8_t>(1u << (bit & 7));
-  }
-  word_rank_.assign(rows * words_, 0);
+  bits_ = BitRows(surface.nx(), rows);
+  for (const auto& p : shell_) bits_.set(row(p[1], p[2]), p[0]);
+  word_rank_.assign(rows * bits_.words(), 0);
   for (std::size_t r = 0; r < rows; ++r) {
     std::uint32_t before = 0;
-    for (std::size_t w = 0; w < words_; ++w) {
-      word_rank_[r * words_ + w] = before;
-      std::uint64_t word;
-      std::memcpy(&word, bytes_.data() + r * row_bytes_ + 8 * w, sizeof word);
-      before += static_cast<std::uint32_t>(bit_count(word));
+    for (std::size_t w = 0; w < bits_.words(); ++w) {
+      word_rank_[r * bits_.words() + w] = before;
+      before += static_cast<std::uint32_t>(bit_count(bits_.word(r, w)));
     }
   }
 }

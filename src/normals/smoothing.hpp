@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "bit_rows.hpp"
 #include "voxnorm/model.hpp"
 #include "voxnorm/normal_table.hpp"
 #include "voxnorm/surface.hpp"
@@ -23,8 +24,8 @@ class ShellRows {
  public:
   // Cells a window() holds for certain, and the zero padding before and after every row: a
   // window may start up to `padding` cells left of the grid.
-  static constexpr int window_cells = 56;
-  static constexpr int padding = 64;
+  static constexpr int window_cells = BitRows::window_cells;
+  static constexpr int padding = BitRows::padding;
 
   explicit ShellRows(const Surface& surface);
   // Index of (x, y, z) in surface.shell(), or −1.
@@ -42,21 +43,12 @@ class ShellRows {
     return static_cast<std::size_t>(y) +
            static_cast<std::size_t>(surface_.ny()) * static_cast<std::size_t>(z);
   }
-  std::uint64_t window_in(std::size_t r, int x0) const {
-    const std::size_t bit = static_cast<std::size_t>(x0 + padding);
-    const std::uint8_t* p = bytes_.data() + r * row_bytes_ + (bit >> 3);
-    std::uint64_t w;
-    std::memcpy(&w, p, sizeof w);
-    if constexpr (std::endian::native == std::endian::big) w = __builtin_bswap64(w);
-    return w >> (bit & 7);
-  }
+  std::uint64_t window_in(std::size_t r, int x0) const { return bits_.window(r, x0); }
   std::size_t first_in(std::size_t r, int x0) const {
     const std::size_t bit = static_cast<std::size_t>(x0 + padding);
-    std::uint64_t word;
-    std::memcpy(&word, bytes_.data() + r * row_bytes_ + 8 * (bit >> 6), sizeof word);
-    if constexpr (std::endian::native == std::endian::big) word = __builtin_bswap64(word);
     const std::uint64_t below = (std::uint64_t{1} << (bit & 63)) - 1;
-    return begin_[r] + word_rank_[r * words_ + (bit >> 6)] + bit_count(word & below);
+    return begin_[r] + word_rank_[r * bits_.words() + (bit >> 6)] +
+           bit_count(bits_.word(r, bit >> 6) & below);
   }
   // The set bits of a word: a few shifts and adds, where std::popcount would call libgcc on a
   // baseline x86-64 build (no POPCNT instruction).
@@ -75,9 +67,7 @@ class ShellRows {
   const Surface& surface_;
   const std::vector<std::array<int, 3>>& shell_;
   std::vector<std::size_t> begin_;        // per row: index of its first shell voxel; one past the end last
-  std::size_t words_ = 0;                 // 64-bit words per row, padding included
-  std::size_t row_bytes_ = 0;             // 8·words_ and one more word, for windows near the end
-  std::vector<std::uint8_t> bytes_;       // per row: the shell bits, little-endian, from x = −padding
+  BitRows bits_;                          // per row: its shell cells
   std::vector<std::uint32_t> word_rank_;  // per row and word: the shell bits of the row before it
 };
 

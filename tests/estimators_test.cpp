@@ -113,6 +113,22 @@ TEST(Estimators, BaselinesLandWhereThePrototypesDid) {
   EXPECT_EQ(stats_for(NormalMethod::pca, "plate 24x24x1").mean, 0.0);
 }
 
+// Beyond one window of bit rows (r > 27.5) the plane fits sum their ball cell by cell; on a plate
+// they still find its normal exactly.
+TEST(Estimators, PlaneFitsBeyondOneBitWindowFindAPlate) {
+  VoxelGrid plate(24, 24, 3);
+  for (int y = 2; y < 22; ++y)
+    for (int x = 2; x < 22; ++x) plate.set(x, y, 1, {1, 0});
+  const Surface surface(plate, ShellPolicy::shell26);
+  for (NormalMethod method : {NormalMethod::covariance, NormalMethod::pca}) {
+    NormalOptions o;
+    o.method = method;
+    o.radius = 28;
+    for (const Vec3& n : estimate_normals(surface, surface.shell(), o))
+      ASSERT_EQ(std::abs(n[2]), 1.0) << normal_method_name(method);
+  }
+}
+
 // What `voxnorm normals` writes (recompute_section_normals) is what `voxnorm eval` measures: the
 // snapped estimate_normals of the shell, for every method (for `default` including its smoothing
 // and edge refit, which a per-voxel shortcut once skipped).

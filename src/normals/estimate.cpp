@@ -56,7 +56,7 @@ std::unique_ptr<Estimator> make_neighbors(const Surface& surface);
 std::unique_ptr<Estimator> make_cubed(const Surface& surface, double radius);
 std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius, unsigned threads);
 std::unique_ptr<Estimator> make_covariance(const Surface& surface, double radius, unsigned threads);
-std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius);
+std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius, unsigned threads);
 std::unique_ptr<Estimator> make_default(const Surface& surface, double radius, Summation summation,
                                         std::span<const std::array<int, 3>> voxels, unsigned threads);
 
@@ -79,7 +79,7 @@ std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOp
     case NormalMethod::covariance:
       return make_covariance(surface, radius, options.threads);
     case NormalMethod::pca:
-      return make_pca(surface, radius);
+      return make_pca(surface, radius, options.threads);
   }
   return nullptr;
 }

@@ -1,21 +1,56 @@
 // `pca`: the plane fitted to the centres of the nearby surface voxels (as point-cloud tools do:
 // smallest eigenvector of their covariance), oriented toward the outside. Uses the voxels with an
-// outside face, so the fitted points lie on one sheet.
+// outside face, so the fitted points lie on one sheet. Those voxels are kept as bit rows, and the
+// ball's come a row at a time (BallRows).
+#include <optional>
+
+#include "ball_rows.hpp"
+#include "bit_rows.hpp"
 #include "estimators.hpp"
+#include "occupancy_bits.hpp"
 
 namespace voxnorm::detail {
 namespace {
 
 class PcaEstimator : public Estimator {
  public:
-  PcaEstimator(const Surface& surface, double radius) : surface_(surface), ball_(ball_offsets(radius)) {}
+  PcaEstimator(const Surface& surface, double radius, unsigned threads)
+      : surface_(surface), ball_(ball_offsets(radius)), rows_(radius, true) {
+    if (!rows_.usable()) return;  // a ball beyond one window: cell by cell
+    occupancy_.emplace(surface, threads);
+    outside_.emplace(*occupancy_, surface, radius);
+    exposed_ = BitRows(surface.nx(), static_cast<std::size_t>(surface.ny()) * surface.nz());
+    parallel_for(static_cast<std::size_t>(surface.ny()) * surface.nz(), threads, 64,
+                 [&](std::size_t begin, std::size_t end) {
+                   for (std::size_t r = begin; r < end; ++r) {
+                     const int y = static_cast<int>(r % surface.ny()), z = static_cast<int>(r / surface.ny());
+                     for (int x = 0; x < surface.nx(); ++x)
+                       if (face_exposed(x, y, z)) exposed_.set(r, x);
+                   }
+                 });
+  }
+
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
     OffsetMoments m;
-    if (face_exposed(x, y, z)) m.add(0, 0, 0);
-    for (const BallOffset& o : ball_)
-      if (in_grid(surface_, x + o.dx, y + o.dy, z + o.dz) && face_exposed(x + o.dx, y + o.dy, z + o.dz)) m.add(o.dx, o.dy, o.dz);
+    if (!outside_) {
+      if (face_exposed(x, y, z)) m.add(0, 0, 0);
+      for (const BallOffset& o : ball_)
+        if (in_grid(surface_, x + o.dx, y + o.dy, z + o.dz) && face_exposed(x + o.dx, y + o.dy, z + o.dz))
+          m.add(o.dx, o.dy, o.dz);
+      if (m.count < 3) return local_mass_fallback(surface_, x, y, z);
+      return orient_to_outside(surface_, ball_, x, y, z, smallest_eigenvector(m.covariance()),
+                               scratch.outside);
+    }
+    const std::size_t ny = static_cast<std::size_t>(surface_.ny());
+    rows_.add(
+        x, y, z, surface_.ny(), surface_.nz(),
+        [&](int x0, int py, int pz) {
+          return exposed_.window(static_cast<std::size_t>(py) + ny * static_cast<std::size_t>(pz), x0);
+        },
+        m);
     if (m.count < 3) return local_mass_fallback(surface_, x, y, z);
-    return orient_to_outside(surface_, ball_, x, y, z, smallest_eigenvector(m.covariance()), scratch.outside);
+    outside_->gather(x, y, z, scratch.outside);
+    return orient_by_outside(scratch.outside, smallest_eigenvector(m.covariance()));
   }
 
  private:
@@ -24,18 +59,23 @@ class PcaEstimator : public Estimator {
     const int d[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
     for (const auto& o : d)
       if (!inside_cell(surface_, x + o[0], y + o[1], z + o[2]) &&
-          (!in_grid(surface_, x + o[0], y + o[1], z + o[2]) || surface_.outside_cell(x + o[0], y + o[1], z + o[2])))
+          (!in_grid(surface_, x + o[0], y + o[1], z + o[2]) ||
+           surface_.outside_cell(x + o[0], y + o[1], z + o[2])))
         return true;
     return false;
   }
   const Surface& surface_;
   std::vector<BallOffset> ball_;
+  const BallRows rows_;  // the ball's cells (the voxel's own included), from exposed_
+  std::optional<OccupancyBits> occupancy_;
+  std::optional<BallOutside> outside_;  // the ball's outside cells (empty beyond max_reach)
+  BitRows exposed_;                     // the face-exposed voxels
 };
 
 }  // namespace
 
-std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius) {
-  return std::make_unique<PcaEstimator>(surface, radius);
+std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius, unsigned threads) {
+  return std::make_unique<PcaEstimator>(surface, radius, threads);
 }
 
 }  // namespace voxnorm::detail

@@ -10,8 +10,8 @@
 namespace voxnorm {
 namespace {
 
-using test::run_cli;
 using test::q;
+using test::run_cli;
 
 using test::write_example;
 
@@ -53,7 +53,8 @@ TEST(NormalsCli, ExampleGetsNormalsAndNothingElseChanges) {
   const auto model = write_example(dir);
   const auto r = run_cli("normals " + q(model) + " -o " + q(dir / "out.vxl") + " --json", dir.path());
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::size_t changed = expect_only_normals_changed(test::read_bytes(model), test::read_bytes(dir / "out.vxl"), "demo");
+  const std::size_t changed =
+      expect_only_normals_changed(test::read_bytes(model), test::read_bytes(dir / "out.vxl"), "demo");
   EXPECT_GT(changed, 1000u);  // the example starts with every normal 0
   EXPECT_EQ(test::read_bytes(dir / "out.hva"), test::read_bytes(dir / "demo.hva"));
   const auto j = nlohmann::json::parse(r.out);
@@ -63,11 +64,54 @@ TEST(NormalsCli, ExampleGetsNormalsAndNothingElseChanges) {
   EXPECT_TRUE(j["files"][0].contains("milliseconds"));
 }
 
+// A mod folder: every .vxl below it (any letter case, subfolders included) gets normals, and with
+// --out-dir each output keeps its place below the output folder, its .hva beside it. An output
+// folder inside the input folder is not read back as input on the next run.
+TEST(NormalsCli, AFolderInputCoversEveryModelBelowIt) {
+  test::ScratchDir dir;
+  const auto model = write_example(dir);
+  const auto mod = dir / "mod";
+  std::filesystem::create_directories(mod / "units" / "tanks");
+  const auto example = test::read_bytes(model), animation = test::read_bytes(dir / "demo.hva");
+  test::write_bytes(mod / "a.vxl", example);
+  test::write_bytes(mod / "a.hva", animation);
+  test::write_bytes(mod / "units" / "tanks" / "HTNK.VXL", example);
+  test::write_bytes(mod / "units" / "tanks" / "HTNK.HVA", animation);
+  test::write_bytes(mod / "units" / "readme.txt", {'h', 'i'});
+  const auto info = run_cli("info " + q(mod) + " --json", dir.path());
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_EQ(nlohmann::json::parse(info.out)["files"].size(), 2u);
+  const auto r = run_cli("normals " + q(mod) + " --out-dir " + q(mod / "out") + " --json", dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["files"].size(), 2u);
+  for (const auto& out : {mod / "out" / "a.vxl", mod / "out" / "units" / "tanks" / "HTNK.VXL"}) {
+    SCOPED_TRACE(out.string());
+    ASSERT_TRUE(std::filesystem::exists(out));
+    EXPECT_GT(expect_only_normals_changed(example, test::read_bytes(out), out.string()), 1000u);
+  }
+  EXPECT_EQ(test::read_bytes(mod / "out" / "units" / "tanks" / "HTNK.HVA"), animation);
+  EXPECT_FALSE(std::filesystem::exists(mod / "out" / "units" / "readme.txt"));
+  // Again, over the first run's outputs: the output folder is not an input.
+  const auto again =
+      run_cli("normals " + q(mod) + " --out-dir " + q(mod / "out") + " --force --json", dir.path());
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(nlohmann::json::parse(again.out)["files"].size(), 2u);
+  EXPECT_FALSE(std::filesystem::exists(mod / "out" / "out"));
+  // A folder without models, and -o with a folder, are errors.
+  std::filesystem::create_directories(dir / "empty");
+  const auto empty = run_cli("normals " + q(dir / "empty") + " --out-dir " + q(dir / "o"), dir.path());
+  EXPECT_EQ(empty.exit_code, 2);
+  EXPECT_NE(empty.err.find("no .vxl"), std::string::npos) << empty.err;
+  EXPECT_EQ(run_cli("normals " + q(mod) + " -o " + q(dir / "x.vxl"), dir.path()).exit_code, 1);
+}
+
 TEST(NormalsCli, SameBytesWhateverTheThreadCount) {
   test::ScratchDir dir;
   const auto model = write_example(dir);
-  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "one.vxl") + " --threads 1", dir.path()).exit_code, 0);
-  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "two.vxl") + " --threads 2", dir.path()).exit_code, 0);
+  ASSERT_EQ(
+      run_cli("normals " + q(model) + " -o " + q(dir / "one.vxl") + " --threads 1", dir.path()).exit_code, 0);
+  ASSERT_EQ(
+      run_cli("normals " + q(model) + " -o " + q(dir / "two.vxl") + " --threads 2", dir.path()).exit_code, 0);
   ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "all.vxl"), dir.path()).exit_code, 0);
   EXPECT_EQ(test::read_bytes(dir / "one.vxl"), test::read_bytes(dir / "two.vxl"));
   EXPECT_EQ(test::read_bytes(dir / "one.vxl"), test::read_bytes(dir / "all.vxl"));
@@ -80,15 +124,26 @@ TEST(NormalsCli, TangentSummationFftGivesTheDirectBytes) {
   const auto model = write_example(dir);
   const std::string tangent = " --method tangent --range 20 --summation ";
   if (!summation_available(Summation::fft)) {
-    EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "f.vxl") + tangent + "fft", dir.path()).exit_code, 1);
+    EXPECT_EQ(
+        run_cli("normals " + q(model) + " -o " + q(dir / "f.vxl") + tangent + "fft", dir.path()).exit_code,
+        1);
     GTEST_SKIP() << "built without FFTW (VOXNORM_WITH_FFTW)";
   }
-  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "d.vxl") + tangent + "direct", dir.path()).exit_code, 0);
-  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "f1.vxl") + tangent + "fft --threads 1", dir.path()).exit_code, 0);
-  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "f2.vxl") + tangent + "fft --threads 2", dir.path()).exit_code, 0);
+  ASSERT_EQ(
+      run_cli("normals " + q(model) + " -o " + q(dir / "d.vxl") + tangent + "direct", dir.path()).exit_code,
+      0);
+  ASSERT_EQ(
+      run_cli("normals " + q(model) + " -o " + q(dir / "f1.vxl") + tangent + "fft --threads 1", dir.path())
+          .exit_code,
+      0);
+  ASSERT_EQ(
+      run_cli("normals " + q(model) + " -o " + q(dir / "f2.vxl") + tangent + "fft --threads 2", dir.path())
+          .exit_code,
+      0);
   EXPECT_EQ(test::read_bytes(dir / "d.vxl"), test::read_bytes(dir / "f1.vxl"));
   EXPECT_EQ(test::read_bytes(dir / "f1.vxl"), test::read_bytes(dir / "f2.vxl"));
-  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + tangent + "fast", dir.path()).exit_code, 1);
+  EXPECT_EQ(
+      run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + tangent + "fast", dir.path()).exit_code, 1);
 }
 
 TEST(NormalsCli, OnlyMissingKeepsExistingNormals) {
@@ -101,7 +156,9 @@ TEST(NormalsCli, OnlyMissingKeepsExistingNormals) {
       for (int x = 0; x < g.nx(); ++x)
         if (g.solid(x, y, z)) g.at(x, y, z).normal = 77;
   test::write_bytes(dir / "m.vxl", write_vxl(ex.model));
-  ASSERT_EQ(run_cli("normals " + q(dir / "m.vxl") + " -o " + q(dir / "o.vxl") + " --only-missing", dir.path()).exit_code, 0);
+  ASSERT_EQ(run_cli("normals " + q(dir / "m.vxl") + " -o " + q(dir / "o.vxl") + " --only-missing", dir.path())
+                .exit_code,
+            0);
   const Model out = read_vxl(test::read_bytes(dir / "o.vxl"), "o");
   std::size_t recomputed = 0;
   for (int z = 0; z < g.nz(); ++z)
@@ -120,7 +177,8 @@ TEST(NormalsCli, OnlyMissingKeepsExistingNormals) {
 TEST(NormalsCli, GameTsSwitchesTheTable) {
   test::ScratchDir dir;
   const auto model = write_example(dir);
-  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "ts.vxl") + " --game ts", dir.path()).exit_code, 0);
+  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "ts.vxl") + " --game ts", dir.path()).exit_code,
+            0);
   expect_only_normals_changed(test::read_bytes(model), test::read_bytes(dir / "ts.vxl"), "ts", true);
   const Model out = read_vxl(test::read_bytes(dir / "ts.vxl"), "ts");
   for (const Section& s : out.sections) {
@@ -144,7 +202,8 @@ TEST(NormalsCli, OutDirTakesManyInputsAndCopiesHva) {
   test::write_bytes(dir / "mods" / "b.hva", write_hva(make_example_model().animation));
   const auto r = run_cli("normals" + inputs + " --out-dir " + q(dir / "out"), dir.path());
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  for (const char* name : {"a", "b", "c"}) EXPECT_TRUE(std::filesystem::exists(dir / "out" / (std::string(name) + ".vxl")));
+  for (const char* name : {"a", "b", "c"})
+    EXPECT_TRUE(std::filesystem::exists(dir / "out" / (std::string(name) + ".vxl")));
   EXPECT_TRUE(std::filesystem::exists(dir / "out" / "b.hva"));
   EXPECT_FALSE(std::filesystem::exists(dir / "out" / "a.hva"));
 }
@@ -153,7 +212,8 @@ TEST(NormalsCli, OneBadInputDoesNotStopTheOthers) {
   test::ScratchDir dir;
   const auto good = write_example(dir, "good");
   test::write_bytes(dir / "bad.vxl", {'V', 'o', 'x'});
-  const auto r = run_cli("normals " + q(dir / "bad.vxl") + " " + q(good) + " --out-dir " + q(dir / "out"), dir.path());
+  const auto r =
+      run_cli("normals " + q(dir / "bad.vxl") + " " + q(good) + " --out-dir " + q(dir / "out"), dir.path());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("bad.vxl"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(dir / "out" / "good.vxl"));
@@ -174,11 +234,16 @@ TEST(NormalsCli, UsageErrors) {
   test::ScratchDir dir;
   const auto model = write_example(dir);
   EXPECT_EQ(run_cli("normals " + q(model), dir.path()).exit_code, 1);  // no destination
-  EXPECT_EQ(run_cli("normals " + q(model) + " " + q(model) + " -o " + q(dir / "x.vxl"), dir.path()).exit_code, 1);
-  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --in-place", dir.path()).exit_code, 1);
-  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --method nope", dir.path()).exit_code, 1);
-  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --range 0", dir.path()).exit_code, 1);
-  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --game td", dir.path()).exit_code, 1);
+  EXPECT_EQ(run_cli("normals " + q(model) + " " + q(model) + " -o " + q(dir / "x.vxl"), dir.path()).exit_code,
+            1);
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --in-place", dir.path()).exit_code,
+            1);
+  EXPECT_EQ(
+      run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --method nope", dir.path()).exit_code, 1);
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --range 0", dir.path()).exit_code,
+            1);
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --game td", dir.path()).exit_code,
+            1);
   EXPECT_FALSE(std::filesystem::exists(dir / "x.vxl"));
   // Writing onto the input without --in-place is refused even with --force.
   EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(model) + " --force", dir.path()).exit_code, 3);
@@ -190,7 +255,8 @@ TEST(NormalsCli, RefusesToOverwriteWithoutForce) {
   test::write_bytes(dir / "out.vxl", {1});
   EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "out.vxl"), dir.path()).exit_code, 3);
   EXPECT_EQ(test::read_bytes(dir / "out.vxl"), (std::vector<std::uint8_t>{1}));
-  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "out.vxl") + " --force", dir.path()).exit_code, 0);
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "out.vxl") + " --force", dir.path()).exit_code,
+            0);
 }
 
 TEST(NormalsCliCorpus, EverySharedModelChangesOnlyNormalBytes) {

@@ -24,6 +24,20 @@ inline int combine(int so_far, int code) { return so_far > code ? so_far : code;
 
 nlohmann::json warnings_json(const std::vector<Warning>& warnings);
 
+// A model named on the command line, or found in a folder named there.
+struct ModelInput {
+  std::filesystem::path path;
+  // Where it goes below an output folder: its path below the folder it was found in, or (for a
+  // file named itself) its file name.
+  std::filesystem::path relative;
+};
+// Files as given (the reader reports what is wrong with them); a folder stands for every .vxl
+// below it (any letter case, subfolders included, in path order). A folder that cannot be
+// listed or holds no .vxl is reported (print_error) and adds 2 to the worst exit code so far.
+// Models found below `skip` (an output folder inside an input folder) are left out.
+std::vector<ModelInput> expand_model_inputs(const std::vector<std::string>& inputs, int& exit_code,
+                                            const std::filesystem::path& skip = {});
+
 // Each registers its subcommand; running it (after a successful parse) stores its exit code.
 void add_info(CLI::App& app, int& exit_code);
 void add_convert(CLI::App& app, int& exit_code);

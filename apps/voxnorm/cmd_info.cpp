@@ -90,24 +90,27 @@ void print_text(const ModelFile& f, std::ostream& out) {
         << c.valid << " valid, " << c.invalid << " invalid";
     if (c.alias) out << ", " << c.alias << " use index 244 = 240";
     out << "), scale " << s.scale << ", bounds (" << s.min_bounds[0] << ", " << s.min_bounds[1] << ", "
-        << s.min_bounds[2] << ") .. (" << s.max_bounds[0] << ", " << s.max_bounds[1] << ", " << s.max_bounds[2]
-        << ")\n";
+        << s.min_bounds[2] << ") .. (" << s.max_bounds[0] << ", " << s.max_bounds[1] << ", "
+        << s.max_bounds[2] << ")\n";
   }
 }
 
 }  // namespace
 
 void add_info(CLI::App& app, int& exit_code) {
-  auto* cmd = app.add_subcommand("info", "Describe models: sections, sizes, voxel and normal counts, HVA frames");
+  auto* cmd =
+      app.add_subcommand("info", "Describe models: sections, sizes, voxel and normal counts, HVA frames");
   auto inputs = std::make_shared<std::vector<std::string>>();
   auto json = std::make_shared<bool>(false);
-  cmd->add_option("FILE", *inputs, "VXL model(s); a sibling .hva is read too")->required();
+  cmd->add_option("FILE", *inputs,
+                  "VXL model(s), or folders: every .vxl below them; a sibling .hva is read too")
+      ->required();
   cmd->add_flag("--json", *json, "Print one JSON document on stdout");
   cmd->callback([inputs, json, &exit_code] {
     nlohmann::json files = nlohmann::json::array();
-    for (const std::string& input : *inputs) {
+    for (const ModelInput& input : expand_model_inputs(*inputs, exit_code)) {
       try {
-        const ModelFile f = load_model_file(input);
+        const ModelFile f = load_model_file(input.path);
         print_warnings(f);
         if (*json) {
           files.push_back(file_json(f));
@@ -117,7 +120,7 @@ void add_info(CLI::App& app, int& exit_code) {
       } catch (const Error& e) {
         print_error(e);
         exit_code = combine(exit_code, exit_code_for(e));
-        if (*json) files.push_back({{"path", input}, {"ok", false}, {"error", e.what()}});
+        if (*json) files.push_back({{"path", input.path.string()}, {"ok", false}, {"error", e.what()}});
       }
     }
     if (*json) std::cout << nlohmann::json{{"files", files}}.dump(2) << "\n";

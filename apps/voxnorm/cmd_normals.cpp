@@ -1,6 +1,6 @@
 // `voxnorm normals INPUT... (-o OUTPUT | --out-dir DIR | --in-place) [options]`: recompute the
 // normals of models and write them with nothing but normal bytes (and, with --game, the table
-// type) changed.
+// type) changed. An INPUT folder stands for every .vxl below it (a whole mod folder).
 #include <chrono>
 #include <iostream>
 #include <set>
@@ -21,7 +21,8 @@ struct NormalsArgs {
   unsigned threads = 0;
 };
 
-const NormalTable& table_for(const std::string& game, const Section& s, const ModelFile& f, std::size_t index) {
+const NormalTable& table_for(const std::string& game, const Section& s, const ModelFile& f,
+                             std::size_t index) {
   if (game == "ts") return NormalTable::tiberian_sun();
   if (game == "ra2") return NormalTable::red_alert_2();
   const NormalTable* t = NormalTable::for_type(s.normal_type);
@@ -39,8 +40,9 @@ int run(const NormalsArgs& a) {
     std::cerr << "voxnorm: error: normals needs exactly one of -o OUTPUT, --out-dir DIR, --in-place\n";
     return exit_usage;
   }
-  if (!a.output.empty() && a.inputs.size() != 1) {
-    std::cerr << "voxnorm: error: -o takes one input; use --out-dir DIR for several\n";
+  std::error_code dir_ec;
+  if (!a.output.empty() && (a.inputs.size() != 1 || std::filesystem::is_directory(a.inputs[0], dir_ec))) {
+    std::cerr << "voxnorm: error: -o takes one input file; use --out-dir DIR for several or for a folder\n";
     return exit_usage;
   }
   NormalOptions options;
@@ -48,22 +50,28 @@ int run(const NormalsArgs& a) {
   options.radius = a.range;
   options.threads = a.threads;
   options.shell = a.shell == "6" ? ShellPolicy::face : ShellPolicy::shell26;
-  const std::pair<const char*, Summation> summations[] = {{"auto", Summation::automatic}, {"direct", Summation::direct},
-                                                          {"rows", Summation::rows},      {"grid", Summation::grid},
+  const std::pair<const char*, Summation> summations[] = {{"auto", Summation::automatic},
+                                                          {"direct", Summation::direct},
+                                                          {"rows", Summation::rows},
+                                                          {"grid", Summation::grid},
                                                           {"fft", Summation::fft}};
   for (const auto& [name, value] : summations)
     if (a.summation == name) options.summation = value;
   if (!summation_available(options.summation)) {
-    std::cerr << "voxnorm: error: --summation " << a.summation << ": this build has no FFTW (VOXNORM_WITH_FFTW)\n";
+    std::cerr << "voxnorm: error: --summation " << a.summation
+              << ": this build has no FFTW (VOXNORM_WITH_FFTW)\n";
     return exit_usage;
   }
 
+  int exit_code = exit_ok;
+  const std::vector<ModelInput> inputs = expand_model_inputs(a.inputs, exit_code, a.out_dir);
   std::vector<std::filesystem::path> outputs;
   std::set<std::filesystem::path> seen;
-  for (const std::string& input : a.inputs) {
-    std::filesystem::path out = a.in_place ? std::filesystem::path(input)
+  for (const ModelInput& input : inputs) {
+    // A folder's models keep their place below it in the output folder.
+    std::filesystem::path out = a.in_place          ? input.path
                                 : !a.output.empty() ? std::filesystem::path(a.output)
-                                                    : std::filesystem::path(a.out_dir) / std::filesystem::path(input).filename();
+                                                    : std::filesystem::path(a.out_dir) / input.relative;
     if (!seen.insert(std::filesystem::absolute(out).lexically_normal()).second) {
       std::cerr << "voxnorm: error: two inputs would be written to " << out.string() << "\n";
       return exit_usage;
@@ -79,12 +87,18 @@ int run(const NormalsArgs& a) {
     }
   }
 
-  int exit_code = exit_ok;
   nlohmann::json files = nlohmann::json::array();
-  for (std::size_t i = 0; i < a.inputs.size(); ++i) {
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
     const auto started = std::chrono::steady_clock::now();
     try {
-      ModelFile f = load_model_file(a.inputs[i]);
+      if (!a.out_dir.empty() && outputs[i].has_parent_path()) {  // a subfolder of a folder input
+        std::error_code ec;
+        std::filesystem::create_directories(outputs[i].parent_path(), ec);
+        if (ec)
+          throw Error(Error::Kind::io_write, outputs[i].parent_path().string(), std::nullopt, {},
+                      std::nullopt, "cannot create the folder: " + ec.message());
+      }
+      ModelFile f = load_model_file(inputs[i].path);
       print_warnings(f);
       if (!a.in_place) {
         std::error_code ec;
@@ -104,8 +118,11 @@ int run(const NormalsArgs& a) {
         total.surface_voxels += st.surface_voxels;
         total.recomputed += st.recomputed;
         total.changed += st.changed;
-        sections.push_back({{"name", section.name()}, {"voxels", st.voxels}, {"surface_voxels", st.surface_voxels},
-                            {"recomputed", st.recomputed}, {"normals_changed", st.changed},
+        sections.push_back({{"name", section.name()},
+                            {"voxels", st.voxels},
+                            {"surface_voxels", st.surface_voxels},
+                            {"recomputed", st.recomputed},
+                            {"normals_changed", st.changed},
                             {"normal_table", table.name()}});
       }
       if (a.in_place) {
@@ -115,17 +132,23 @@ int run(const NormalsArgs& a) {
       } else {
         save_model_file(f, outputs[i], a.force);
       }
-      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+      const double ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
       if (a.json) {
-        files.push_back({{"path", a.inputs[i]}, {"output", outputs[i].string()}, {"ok", true},
-                         {"voxels", total.voxels}, {"surface_voxels", total.surface_voxels},
-                         {"recomputed", total.recomputed}, {"normals_changed", total.changed},
-                         {"milliseconds", ms}, {"sections", sections}});
+        files.push_back({{"path", inputs[i].path.string()},
+                         {"output", outputs[i].string()},
+                         {"ok", true},
+                         {"voxels", total.voxels},
+                         {"surface_voxels", total.surface_voxels},
+                         {"recomputed", total.recomputed},
+                         {"normals_changed", total.changed},
+                         {"milliseconds", ms},
+                         {"sections", sections}});
       }
     } catch (const Error& e) {
       print_error(e);
       exit_code = combine(exit_code, exit_code_for(e));
-      if (a.json) files.push_back({{"path", a.inputs[i]}, {"ok", false}, {"error", e.what()}});
+      if (a.json) files.push_back({{"path", inputs[i].path.string()}, {"ok", false}, {"error", e.what()}});
     }
   }
   if (a.json) {
@@ -141,19 +164,25 @@ void add_normals(CLI::App& app, int& exit_code) {
   auto a = std::make_shared<NormalsArgs>();
   std::vector<std::string> method_names;
   for (NormalMethod m : all_normal_methods()) method_names.push_back(normal_method_name(m));
-  cmd->add_option("INPUT", a->inputs, "VXL model(s); each sibling .hva is copied to the output")->required();
+  cmd->add_option("INPUT", a->inputs,
+                  "VXL model(s), or folders: every .vxl below them (with --out-dir, in the same subfolders); "
+                  "each sibling .hva is copied to the output")
+      ->required();
   cmd->add_option("-o,--output", a->output, "Output file (one input only)");
   cmd->add_option("--out-dir", a->out_dir, "Folder for the outputs (created if missing), same file names");
   cmd->add_flag("--in-place", a->in_place, "Rewrite the inputs themselves (the .hva is left as it is)");
-  cmd->add_option("--method", a->method, "Estimator")->check(CLI::IsMember(method_names))->capture_default_str();
+  cmd->add_option("--method", a->method, "Estimator")
+      ->check(CLI::IsMember(method_names))
+      ->capture_default_str();
   cmd->add_option("--range", a->range, "Neighbourhood radius in voxels (TS preset 1.7)")
       ->check(CLI::Range(1.0, 128.0))
       ->capture_default_str();
   cmd->add_option("--game", a->game, "Normal table: auto keeps each section's own; ts or ra2 sets it")
       ->check(CLI::IsMember({"auto", "ts", "ra2"}))
       ->capture_default_str();
-  cmd->add_option("--shell", a->shell,
-                  "Voxels that receive normals: 26 = any of 26 neighbours outside (default), 6 = a face outside")
+  cmd->add_option(
+         "--shell", a->shell,
+         "Voxels that receive normals: 26 = any of 26 neighbours outside (default), 6 = a face outside")
       ->check(CLI::IsMember({"6", "26"}))
       ->capture_default_str();
   cmd->add_option("--summation", a->summation,
@@ -161,7 +190,8 @@ void add_normals(CLI::App& app, int& exit_code) {
                   "voxel; rows, grid (default method); fft (tangent method, builds with FFTW)")
       ->check(CLI::IsMember({"auto", "direct", "rows", "grid", "fft"}))
       ->capture_default_str();
-  cmd->add_flag("--only-missing", a->only_missing, "Recompute only voxels whose normal index is 0 or invalid");
+  cmd->add_flag("--only-missing", a->only_missing,
+                "Recompute only voxels whose normal index is 0 or invalid");
   cmd->add_option("--threads", a->threads, "Worker threads (0 = all cores); the result does not depend on it")
       ->check(CLI::Range(0u, 1024u))
       ->capture_default_str();

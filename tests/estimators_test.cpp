@@ -16,11 +16,13 @@ const std::vector<TruthShape>& shapes() {
   return fast;
 }
 
-ErrorStats stats_for(NormalMethod method, const std::string& name, const NormalTable* table = nullptr) {
+ErrorStats stats_for(NormalMethod method, const std::string& name, const NormalTable* table = nullptr,
+                     double radius = NormalOptions{}.radius) {
   for (const TruthShape& s : shapes()) {
     if (s.name != name) continue;
     NormalOptions o;
     o.method = method;
+    o.radius = radius;
     const ErrorStats st = error_stats(shape_errors(s, o, table));
     std::printf("%-10s %-16s mean %6.2f  p95 %6.2f  max %6.2f  flips %zu of %zu\n",
                 normal_method_name(method), name.c_str(), st.mean, st.p95, st.max, st.flips, st.count);
@@ -50,6 +52,19 @@ TEST(Estimators, DefaultOnSmoothShapes) {
   const ErrorStats bowl = stats_for(NormalMethod::best, "bowl t3");
   EXPECT_LE(bowl.mean, 3.0);
   EXPECT_EQ(bowl.flips, 0u);
+}
+
+// At the TS preset radius (1.7) the orientation ball still holds the 26 neighbours: a voxel
+// exposed only at a corner once got an arbitrary sign there (about 6 % of a sphere's voxels
+// flipped with `default`, more with the plane fits).
+TEST(Estimators, NoFlipsAtTheTsPresetRadius) {
+  for (const char* shape : {"sphere R10", "torus a4", "bowl t3"}) {
+    SCOPED_TRACE(shape);
+    const ErrorStats best = stats_for(NormalMethod::best, shape, nullptr, 1.7);
+    EXPECT_EQ(best.flips, 0u);
+    EXPECT_LE(best.mean, 5.0);
+  }
+  EXPECT_EQ(stats_for(NormalMethod::pca, "sphere R10", nullptr, 1.7).flips, 0u);
 }
 
 // The accuracy issue's required column for `default`, on the whole standard shape set (a few

@@ -14,7 +14,7 @@ class CovarianceEstimator : public Estimator {
  public:
   CovarianceEstimator(const Surface& surface, double radius, unsigned threads)
       : surface_(surface), ball_(ball_offsets(radius)), bits_(surface, threads), rows_(radius, false) {
-    if (rows_.usable()) outside_.emplace(bits_, surface, radius);
+    if (rows_.usable()) outside_.emplace(bits_, surface, std::max(radius, min_orientation_radius));
   }
 
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {

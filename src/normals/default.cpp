@@ -177,7 +177,7 @@ class MomentScale {
     flat_moment_ = half * total * total;
     const DirectSums::Scale self[] = {{reach_, &weights_}};
     own_sums_.emplace(bits, surface, self);
-    outside_.emplace(bits, surface, std::min(orientation_radius, 4.0));
+    outside_.emplace(bits, surface, std::clamp(orientation_radius, min_orientation_radius, 4.0));
 
     // Cost of each way of summing, in units of one neighbourhood cell visited by the direct sum
     // cell by cell, about 1.8 ns (constants measured on this machine, ta_omcv, one thread). The

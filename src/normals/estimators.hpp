@@ -155,6 +155,11 @@ Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n);
 // The deterministic choice between n and −n when nothing tells them apart: +z, then +y, then +x.
 Vec3 prefer_sky(Vec3 n);
 
+// The smallest ball orient_to_outside may look in: radius 2 holds the 26 neighbours, among which
+// every shell voxel has an outside cell (a ball of 1.7, the TS preset, misses the corners, and a
+// voxel exposed only there would get an arbitrary sign).
+inline constexpr double min_orientation_radius = 2.0;
+
 // Orients an unsigned direction toward the outside found by the flood fill: the side of the
 // plane through the voxel that holds more outside cells of the ball wins (a thin wall, open on
 // both sides, falls back to prefer_sky). `buffer`: working memory (gather_outside).

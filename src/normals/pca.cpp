@@ -18,7 +18,7 @@ class PcaEstimator : public Estimator {
       : surface_(surface), ball_(ball_offsets(radius)), rows_(radius, true) {
     if (!rows_.usable()) return;  // a ball beyond one window: cell by cell
     occupancy_.emplace(surface, threads);
-    outside_.emplace(*occupancy_, surface, radius);
+    outside_.emplace(*occupancy_, surface, std::max(radius, min_orientation_radius));
     exposed_ = BitRows(surface.nx(), static_cast<std::size_t>(surface.ny()) * surface.nz());
     parallel_for(static_cast<std::size_t>(surface.ny()) * surface.nz(), threads, 64,
                  [&](std::size_t begin, std::size_t end) {

@@ -9,11 +9,16 @@
 // from the points or the voxels: the peers' neighbour search (a k-d tree built from the points)
 // and voxnorm's surface analysis (the outside flood fill and the shell) are both inside it.
 //
-// The peers return unoriented normals, so their errors are taken without sign (min(e, 180° − e));
-// voxnorm's are signed, which is the stricter measure, except where the evaluation scores a
-// voxel without sign (scored_without_sign).
+// Two comparisons. Directions: every method's errors taken without sign (min(e, 180° − e)), since
+// the peers' estimators return unoriented normals. Oriented normals, what lighting needs: each
+// peer's estimator followed by its library's own orientation (CGAL's mst_orient_normals, seeded
+// at the highest point facing +z; Open3D's OrientNormalsConsistentTangentPlane, whose overall
+// sign is arbitrary, so each cloud is given the overall sign that agrees with more of the truth),
+// both in its time, and every method's errors taken with sign, except where the evaluation
+// scores a voxel without sign (scored_without_sign).
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/jet_estimate_normals.h>
+#include <CGAL/mst_orient_normals.h>
 #include <CGAL/pca_estimate_normals.h>
 #include <CGAL/property_map.h>
 #include <open3d/geometry/KDTreeSearchParam.h>
@@ -33,7 +38,8 @@ namespace {
 using namespace voxnorm;
 using Clock = std::chrono::steady_clock;
 using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-using PointWithNormal = std::pair<Kernel::Point_3, Kernel::Vector_3>;
+// A point, its normal and its place in the case (mst_orient_normals reorders the points).
+using PointWithNormal = std::tuple<Kernel::Point_3, Kernel::Vector_3, std::size_t>;
 
 struct Case {
   std::vector<Vec3> points, truths;
@@ -51,11 +57,11 @@ using Method = std::function<std::vector<Vec3>(const Case&, double& ms)>;
 struct Entry {
   std::string name;
   Method run;
-  bool oriented;  // its normals have a sign (voxnorm's), scored with it
+  bool oriented;  // its normals have a sign (voxnorm's, a peer's after its orientation)
   bool peer;
   std::vector<double> round_ms;
-  std::vector<double> errors;  // of the first round
-  ErrorStats stats;
+  std::vector<double> signed_errors, unsigned_errors;  // of the first round
+  ErrorStats signed_stats, unsigned_stats;
   double ms = 0;  // median over rounds
 };
 
@@ -77,39 +83,87 @@ Method voxnorm_method(NormalMethod method, unsigned threads) {
   };
 }
 
-std::vector<Vec3> open3d_normals(const Case& c, double& ms) {
+// The overall sign that agrees with more of the truth (for Open3D's orientation, which has no
+// rule for it).
+void give_overall_sign(const Case& c, std::vector<Vec3>& n) {
+  double agreement = 0;
+  for (std::size_t i = 0; i < n.size(); ++i)
+    agreement += n[i][0] * c.truths[i][0] + n[i][1] * c.truths[i][1] + n[i][2] * c.truths[i][2];
+  if (agreement < 0)
+    for (Vec3& v : n) v = {-v[0], -v[1], -v[2]};
+}
+
+std::vector<Vec3> open3d_normals(const Case& c, double& ms, bool orient) {
   open3d::geometry::PointCloud cloud;
   for (const Vec3& p : c.points) cloud.points_.emplace_back(p[0], p[1], p[2]);
   const auto t0 = Clock::now();
   cloud.EstimateNormals(open3d::geometry::KDTreeSearchParamHybrid(3.54, 60));
+  if (orient) cloud.OrientNormalsConsistentTangentPlane(30);
   ms = ms_since(t0);
   std::vector<Vec3> n;
   for (const auto& v : cloud.normals_) n.push_back({v(0), v(1), v(2)});
+  if (orient) give_overall_sign(c, n);
   return n;
 }
 
 template <typename Tag>
-std::vector<Vec3> cgal_normals(const Case& c, double& ms, bool jet) {
+std::vector<Vec3> cgal_normals(const Case& c, double& ms, bool jet, bool orient) {
   std::vector<PointWithNormal> points;
-  for (const Vec3& p : c.points)
-    points.push_back({Kernel::Point_3(p[0], p[1], p[2]), Kernel::Vector_3(0, 0, 0)});
-  const auto params = CGAL::parameters::point_map(CGAL::First_of_pair_property_map<PointWithNormal>())
-                          .normal_map(CGAL::Second_of_pair_property_map<PointWithNormal>());
+  for (std::size_t i = 0; i < c.points.size(); ++i) {
+    const Vec3& p = c.points[i];
+    points.push_back({Kernel::Point_3(p[0], p[1], p[2]), Kernel::Vector_3(0, 0, 0), i});
+  }
+  const auto params = CGAL::parameters::point_map(CGAL::Nth_of_tuple_property_map<0, PointWithNormal>())
+                          .normal_map(CGAL::Nth_of_tuple_property_map<1, PointWithNormal>());
   const auto t0 = Clock::now();
   if (jet) {
     CGAL::jet_estimate_normals<Tag>(points, 30, params);
   } else {
     CGAL::pca_estimate_normals<Tag>(points, 30, params);
   }
+  // The points it could not reach keep their estimator's sign.
+  if (orient) CGAL::mst_orient_normals(points, 30, params);
   ms = ms_since(t0);
-  std::vector<Vec3> n;
-  for (const auto& p : points) n.push_back({p.second.x(), p.second.y(), p.second.z()});
+  std::vector<Vec3> n(points.size());
+  for (const auto& [point, normal, i] : points) n[i] = {normal.x(), normal.y(), normal.z()};
   return n;
 }
 
+// One row: time, then the errors without sign, then with sign (for oriented normals only).
 void report(const Entry& e, double reference_ms) {
-  std::printf("| %-38s | %8zu | %9.1f | %8.2f | %6.2f | %6.2f | %6zu |\n", e.name.c_str(), e.stats.count,
-              e.ms, e.ms / reference_ms, e.stats.mean, e.stats.p95, e.stats.flips);
+  std::printf("| %-58s | %8zu | %9.1f | %8.2f | %6.2f | %6.2f |", e.name.c_str(), e.unsigned_stats.count,
+              e.ms, e.ms / reference_ms, e.unsigned_stats.mean, e.unsigned_stats.p95);
+  if (e.oriented) {
+    std::printf(" %6.2f | %6.2f | %6zu |\n", e.signed_stats.mean, e.signed_stats.p95, e.signed_stats.flips);
+  } else {
+    std::printf(" %6s | %6s | %6s |\n", "-", "-", "-");
+  }
+}
+
+// The target: the fastest peer's time ÷ that of the fastest voxnorm method at equal or
+// better accuracy, among the peers that produce `oriented` normals (or all of them) and scored
+// with sign (or without).
+void report_target(const std::vector<Entry>& entries, bool oriented, unsigned cores) {
+  auto stats = [oriented](const Entry& e) -> const ErrorStats& {
+    return oriented ? e.signed_stats : e.unsigned_stats;
+  };
+  const Entry* fastest_peer = nullptr;
+  for (const Entry& e : entries)
+    if (e.peer && (e.oriented || !oriented) && (!fastest_peer || e.ms < fastest_peer->ms)) fastest_peer = &e;
+  if (!fastest_peer) return;
+  const Entry* fastest_ours = nullptr;
+  for (const Entry& e : entries)
+    if (!e.peer && stats(e).mean <= stats(*fastest_peer).mean && (!fastest_ours || e.ms < fastest_ours->ms))
+      fastest_ours = &e;
+  const Entry& reference = entries[1];  // voxnorm default on all cores
+  std::printf("%s: fastest peer (%s, %.1f ms, %.2f°) ÷ voxnorm default on %u threads (%.2f°): %.2f",
+              oriented ? "oriented normals, with sign" : "directions, without sign",
+              fastest_peer->name.c_str(), fastest_peer->ms, stats(*fastest_peer).mean, cores,
+              stats(reference).mean, fastest_peer->ms / reference.ms);
+  if (fastest_ours)
+    std::printf("; ÷ the fastest voxnorm method at equal or better accuracy (%s, %.2f°): %.2f",
+                fastest_ours->name.c_str(), stats(*fastest_ours).mean, fastest_peer->ms / fastest_ours->ms);
+  std::printf("\n\n");
 }
 
 }  // namespace
@@ -141,6 +195,14 @@ int main(int argc, char** argv) {
   using CgalTag = CGAL::Sequential_tag;
 #endif
 
+  std::printf(
+      "\nTwo comparisons. *Directions*: every method's errors without sign (min(e, 180° − e)), because the "
+      "peers' estimators return unoriented normals. *Oriented normals*, what lighting needs: each peer's "
+      "estimator followed by its library's orientation (CGAL's mst_orient_normals, k = 30, seeded at the "
+      "highest point facing +z; Open3D's OrientNormalsConsistentTangentPlane(30), whose overall sign is "
+      "arbitrary, so each of its clouds is given the overall sign that agrees with more of the truth), "
+      "timed together, and errors with sign (except where the evaluation scores a voxel without sign); "
+      "voxnorm's normals are oriented already.\n");
   for (const char* group : {"smooth", "meshes"}) {
     std::vector<Case> cases;
     for (const TruthShape& s : shapes) {
@@ -170,13 +232,18 @@ int main(int argc, char** argv) {
       entries.push_back(
           {std::string("voxnorm ") + normal_method_name(m) + ", " + std::to_string(cores) + " threads",
            voxnorm_method(m, cores), true, false});
-    entries.push_back({"Open3D EstimateNormals (hybrid r, 60)", open3d_normals, false, true});
-    entries.push_back({std::string("CGAL pca_estimate_normals (k 30, ") + cgal_threads + ")",
-                       [](const Case& c, double& ms) { return cgal_normals<CgalTag>(c, ms, false); }, false,
-                       true});
-    entries.push_back({std::string("CGAL jet_estimate_normals (k 30, ") + cgal_threads + ")",
-                       [](const Case& c, double& ms) { return cgal_normals<CgalTag>(c, ms, true); }, false,
-                       true});
+    for (bool orient : {false, true}) {
+      const std::string then = orient ? " + orientation" : "";
+      entries.push_back({"Open3D EstimateNormals (hybrid r, 60)" + then,
+                         [orient](const Case& c, double& ms) { return open3d_normals(c, ms, orient); },
+                         orient, true});
+      for (bool jet : {false, true})
+        entries.push_back(
+            {std::string("CGAL ") + (jet ? "jet" : "pca") + "_estimate_normals (k 30, " + cgal_threads + ")" +
+                 then,
+             [orient, jet](const Case& c, double& ms) { return cgal_normals<CgalTag>(c, ms, jet, orient); },
+             orient, true});
+    }
 
     for (int round = 0; round < rounds; ++round)
       for (Entry& e : entries) {
@@ -187,42 +254,31 @@ int main(int argc, char** argv) {
           total += ms;
           if (round > 0) continue;
           for (std::size_t i = 0; i < n.size(); ++i) {
-            double err = angle_degrees(n[i], c.truths[i]);
-            if (!e.oriented || c.unsigned_voxels[i]) err = std::min(err, 180 - err);
-            e.errors.push_back(err);
+            const double err = angle_degrees(n[i], c.truths[i]);
+            e.unsigned_errors.push_back(std::min(err, 180 - err));
+            e.signed_errors.push_back(c.unsigned_voxels[i] ? std::min(err, 180 - err) : err);
           }
         }
         e.round_ms.push_back(total);
       }
     for (Entry& e : entries) {
       e.ms = median(e.round_ms);
-      e.stats = error_stats(e.errors);
+      e.signed_stats = error_stats(e.signed_errors);
+      e.unsigned_stats = error_stats(e.unsigned_errors);
     }
 
     std::printf(
         "\n%s shapes (%zu), r = 3.54 for voxnorm and Open3D's radius, k = 30 for CGAL; ms: median of %d "
-        "rounds\n\n",
+        "rounds; errors in degrees without sign (directions) and with sign (oriented normals only)\n\n",
         group, cases.size(), rounds);
-    std::printf("| %-38s | %8s | %9s | %8s | %6s | %6s | %6s |\n|---|---|---|---|---|---|---|\n", "method",
-                "voxels", "ms", "÷ default", "mean", "p95", "flips");
+    std::printf(
+        "| %-58s | %8s | %9s | %8s | %6s | %6s | %6s | %6s | %6s |\n|---|---|---|---|---|---|---|---|---|\n",
+        "method", "voxels", "ms", "÷ default", "mean", "p95", "signed mean", "signed p95", "flips");
     const double reference = entries[1].ms;  // voxnorm default on all cores
     for (const Entry& e : entries) report(e, reference);
-
-    // The target: the fastest peer's time ÷ voxnorm's, voxnorm at equal or better accuracy.
-    const Entry* fastest_peer = nullptr;
-    for (const Entry& e : entries)
-      if (e.peer && (!fastest_peer || e.ms < fastest_peer->ms)) fastest_peer = &e;
-    const Entry* fastest_ours = nullptr;
-    for (const Entry& e : entries)
-      if (!e.peer && e.stats.mean <= fastest_peer->stats.mean && (!fastest_ours || e.ms < fastest_ours->ms))
-        fastest_ours = &e;
-    std::printf("\nfastest peer (%s, %.1f ms, %.2f°) ÷ voxnorm default on %u threads (%.2f°): %.2f",
-                fastest_peer->name.c_str(), fastest_peer->ms, fastest_peer->stats.mean, cores,
-                entries[1].stats.mean, fastest_peer->ms / reference);
-    if (fastest_ours)
-      std::printf("; ÷ the fastest voxnorm method at equal or better accuracy (%s, %.2f°): %.2f",
-                  fastest_ours->name.c_str(), fastest_ours->stats.mean, fastest_peer->ms / fastest_ours->ms);
     std::printf("\n");
+    report_target(entries, false, cores);
+    report_target(entries, true, cores);
   }
   return 0;
 }

@@ -67,6 +67,17 @@ TEST(Estimators, NoFlipsAtTheTsPresetRadius) {
   EXPECT_EQ(stats_for(NormalMethod::pca, "sphere R10", nullptr, 1.7).flips, 0u);
 }
 
+// Beyond the default radius the orientation ball reaches across a bowl's wall: a voxel that
+// touches the air inside the bowl only at a corner once took the outer side (here 1 to 16
+// flips with the plane fits at r = 5 and 8; one in eval's whole bowl set with `default`).
+TEST(Estimators, NoFlipsOnThickWallsAtLargeRadii) {
+  for (double radius : {5.0, 8.0})
+    for (NormalMethod method : {NormalMethod::best, NormalMethod::covariance, NormalMethod::pca}) {
+      SCOPED_TRACE(radius);
+      EXPECT_EQ(stats_for(method, "bowl t3", nullptr, radius).flips, 0u);
+    }
+}
+
 // The accuracy issue's required column for `default`, on the whole standard shape set (a few
 // seconds: `default` only), per family as `voxnorm eval` reports it.
 TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {

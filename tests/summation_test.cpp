@@ -93,8 +93,8 @@ TEST(OccupancyBits, WindowsAreTheInsideCellsAndOutsideBeyondTheGrid) {
 }
 
 // The orientation ball's outside cells summed from the bit rows equal gather_outside's cell by
-// cell sums (to rounding: the order differs), near the grid's faces and around an enclosed
-// cavity (inside, so never counted) too.
+// cell sums (to rounding: the order differs), and its outside neighbours are the same, near the
+// grid's faces and around an enclosed cavity (inside, so never counted) too.
 TEST(BallOutside, SumsEqualGatherOutside) {
   const VoxelGrid shell = digitize(
       [](const Vec3& p) {
@@ -118,10 +118,44 @@ TEST(BallOutside, SumsEqualGatherOutside) {
           const double tolerance = 1e-12 * std::max(1.0, a.magnitude);
           ASSERT_NEAR(a.magnitude, b.magnitude, tolerance) << x << " " << y << " " << z << " r " << radius;
           for (int k = 0; k < 3; ++k) ASSERT_NEAR(a.sum[k], b.sum[k], tolerance) << x << " " << y << " " << z;
+          ASSERT_EQ(a.neighbours, b.neighbours) << x << " " << y << " " << z << " r " << radius;
           ++checked;
         }
     EXPECT_GT(checked, 500u);
   }
+}
+
+// A voxel that touches the air only at one corner: the ball reaches the air across a wall two
+// voxels thick, which holds more cells than the one corner, but the voxel is a surface voxel of
+// the corner's side. A direction far from the air the voxel touches is left to the whole ball.
+TEST(Orientation, TheAirAVoxelTouchesDecidesItsSide) {
+  // Air below z = 1 and above z = 5; solid between, but for a channel (5, 5, 3..5) down from the
+  // air above. The voxel (4, 4, 2) touches the air only at the channel's corner (5, 5, 3).
+  VoxelGrid grid(9, 9, 7);
+  for (int z = 1; z <= 5; ++z)
+    for (int y = 0; y < 9; ++y)
+      for (int x = 0; x < 9; ++x)
+        if (z <= 2 || !(x == 5 && y == 5)) grid.set(x, y, z, Voxel{1, 0});
+  const Surface surface(grid, ShellPolicy::shell26);
+  ASSERT_TRUE(surface.in_shell(4, 4, 2));
+  const auto ball = detail::ball_offsets(4.0);
+  detail::OutsideCells cells;
+  detail::gather_outside(surface, ball, 4, 4, 2, cells);
+  EXPECT_EQ(cells.neighbours, detail::OutsideCells::neighbour_bit(1, 1, 1));
+  const double s = 1 / std::sqrt(3.0);
+  const Vec3 down{-s, -s, -s};
+  // Weighed over the whole ball the air below wins (more of it within reach)…
+  EXPECT_GT(detail::dot(down, cells.sum), 0.0);
+  // …but the voxel touches the corner's air: the normal points there.
+  const Vec3 n = detail::orient_by_outside(cells, down);
+  EXPECT_GT(n[0] + n[1] + n[2], 0.0);
+  // A direction nearly in the wall's plane does not go by the one corner.
+  detail::OutsideCells only_corner;
+  only_corner.neighbours = detail::OutsideCells::neighbour_bit(1, 1, 1);
+  only_corner.sum = {-1, -1, -4};
+  only_corner.magnitude = 10;
+  const Vec3 sideways = detail::normalized_or_zero({1, -1, 0.2});
+  EXPECT_LT(detail::orient_by_outside(only_corner, sideways)[2], 0.0);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
 
 #include "common/memory.hpp"
@@ -117,11 +118,32 @@ void gather_outside(const Surface& surface, const std::vector<BallOffset>& ball,
     const double w = o.orientation_weight;
     cells.sum[0] += o.dx * w, cells.sum[1] += o.dy * w, cells.sum[2] += o.dz * w;
     cells.magnitude += o.length * w;
+    if (std::abs(o.dx) <= 1 && std::abs(o.dy) <= 1 && std::abs(o.dz) <= 1)
+      cells.neighbours |= OutsideCells::neighbour_bit(o.dx, o.dy, o.dz);
   }
 }
 
 Vec3 orient_by_outside(const OutsideCells& cells, Vec3 n) {
-  // The outside cells on each side of the plane, each by its distance from the plane weighted
+  // The air the voxel touches first: when its outside neighbours are all on one side of the
+  // plane (or in it) and lie clearly along n (their offsets, weighted as below, at most 60° from
+  // it on average), the voxel is a surface voxel of that side, whatever lies farther away: a
+  // ball that reaches across a wall a few voxels thick can hold more air there than a voxel
+  // exposed only at an edge or a corner touches on its own side. (A direction far from the air
+  // the voxel touches, an estimate gone wrong, is left to the whole ball.)
+  bool front = false, back = false;
+  double along_sum = 0, length_sum = 0;
+  for (std::uint32_t bits = cells.neighbours; bits; bits &= bits - 1) {
+    const int k = std::countr_zero(bits);
+    const int dx = k % 3 - 1, dy = k / 3 % 3 - 1, dz = k / 9 - 1;
+    const int d2 = dx * dx + dy * dy + dz * dz;
+    const double along = n[0] * dx + n[1] * dy + n[2] * dz;
+    front |= along > 1e-9, back |= along < -1e-9;
+    const double w = 1.0 / (d2 * d2);
+    along_sum += along * w, length_sum += std::sqrt(double(d2)) * w;
+  }
+  if (front != back && std::abs(along_sum) >= 0.5 * length_sum) return front ? n : Vec3{-n[0], -n[1], -n[2]};
+  // Outside neighbours on both sides (a thin part) or none: the outside cells on each side of
+  // the plane, each by its distance from the plane weighted
   // by 1/|d|⁴ (so 1/|d|³ per unit of distance: the nearest weigh most, and on a thin shell the
   // air the voxel touches outweighs the larger but farther air on the other side). The front
   // side's total minus the back side's is n·Σw, so the sum of the weighted offsets decides; a

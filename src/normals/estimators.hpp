@@ -6,6 +6,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -19,10 +20,15 @@ namespace voxnorm::detail {
 
 // Per-thread working memory, so that no estimator allocates per voxel.
 // The outside cells of an orientation ball around a voxel, summed (gather_outside): Σ w_i and
-// Σ |w_i| of their offsets d_i weighted by 1/|d_i|⁴.
+// Σ |w_i| of their offsets d_i weighted by 1/|d_i|⁴, and which of the 26 neighbours are outside
+// (bit (dx + 1) + 3·(dy + 1) + 9·(dz + 1)).
 struct OutsideCells {
   Vec3 sum{0, 0, 0};
   double magnitude = 0;
+  std::uint32_t neighbours = 0;
+  static constexpr std::uint32_t neighbour_bit(int dx, int dy, int dz) {
+    return std::uint32_t{1} << ((dx + 1) + 3 * (dy + 1) + 9 * (dz + 1));
+  }
 };
 
 struct Scratch {
@@ -160,9 +166,11 @@ Vec3 prefer_sky(Vec3 n);
 // voxel exposed only there would get an arbitrary sign).
 inline constexpr double min_orientation_radius = 2.0;
 
-// Orients an unsigned direction toward the outside found by the flood fill: the side of the
-// plane through the voxel that holds more outside cells of the ball wins (a thin wall, open on
-// both sides, falls back to prefer_sky). `buffer`: working memory (gather_outside).
+// Orients an unsigned direction toward the outside found by the flood fill. When the outside
+// cells among the 26 neighbours (the air the voxel touches) lie on one side of the plane through
+// the voxel, that side; else the side that holds more of the ball's outside cells, weighed by
+// distance (a thin wall, open on both sides alike, falls back to prefer_sky). `buffer`: working
+// memory (gather_outside).
 Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,
                        Vec3 n, OutsideCells& buffer);
 

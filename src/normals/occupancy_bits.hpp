@@ -76,6 +76,7 @@ class BallOutside {
       const std::uint64_t mask = (std::uint64_t{1} << (2 * row.half + 1)) - 1;
       std::uint64_t outside = mask;  // rows beyond the grid: all outside
       if (py >= 0 && pz >= 0 && py < ny_ && pz < nz_) outside &= ~bits_.window(x - row.half, py, pz);
+      const std::uint64_t outside_row = outside;
       const double* w = weight_.data() + row.first;
       const double* lw = length_weight_.data() + row.first;
       for (; outside; outside &= outside - 1) {
@@ -83,6 +84,12 @@ class BallOutside {
         const double wb = w[b];
         cells.sum[0] += (b - row.half) * wb, cells.sum[1] += row.dy * wb, cells.sum[2] += row.dz * wb;
         cells.magnitude += lw[b];
+      }
+      if (std::abs(row.dy) <= 1 && std::abs(row.dz) <= 1) {
+        // The row's cells next to the voxel: bits half − 1 .. half + 1 of the window.
+        for (int dx = std::max(-1, -row.half); dx <= std::min(1, row.half); ++dx)
+          if (outside_row >> (row.half + dx) & 1)
+            cells.neighbours |= OutsideCells::neighbour_bit(dx, row.dy, row.dz);
       }
     }
   }

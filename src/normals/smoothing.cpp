@@ -113,7 +113,10 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
   // tabulated (terms_). They go to locals, stored once per voxel:
   // the caller's FaceSums lives on its stack, near what other threads read (measured on the
   // smooth shapes: storing into it per neighbour made 2 threads about 25 % slower).
-  double face_sums[terms_per_cell] = {};  // total, mean, second as in FaceSums
+  // Two doubles a vector (GCC/Clang vector extensions): the ten face terms in five adds.
+  typedef double Double2 __attribute__((vector_size(16)));
+  static_assert(terms_per_cell % 2 == 0);
+  Double2 face_sums[terms_per_cell / 2] = {};  // total, mean, second as in FaceSums
   int face_count = 0;
   auto visit = [&](std::size_t j, std::size_t cell, auto gather_face) {
     const Vec3& other = normals[j];
@@ -124,16 +127,22 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
     sum[0] += w * other[0], sum[1] += w * other[1], sum[2] += w * other[2];
     if constexpr (decltype(gather_face)::value) {
       if (agreement < cos_face_) return;
-      for (std::size_t t = 0; t < terms_per_cell; ++t) face_sums[t] += terms[t];
+      for (std::size_t t = 0; t < terms_per_cell / 2; ++t) {
+        Double2 v;
+        std::memcpy(&v, terms + 2 * t, sizeof v);
+        face_sums[t] += v;
+      }
       ++face_count;
     }
   };
   if (face) {
     for_neighbours(rows, p, [&](std::size_t j, std::size_t cell) { visit(j, cell, std::true_type{}); });
     FaceSums f;
-    f.total = face_sums[0];
-    for (int a = 0; a < 3; ++a) f.mean[a] = face_sums[1 + a];
-    for (int k = 0; k < 6; ++k) f.second[k] = face_sums[4 + k];
+    double sums[terms_per_cell];
+    std::memcpy(sums, face_sums, sizeof sums);
+    f.total = sums[0];
+    for (int a = 0; a < 3; ++a) f.mean[a] = sums[1 + a];
+    for (int k = 0; k < 6; ++k) f.second[k] = sums[4 + k];
     f.count = face_count;
     f.smallest_dot = smallest_dot;
     *face = f;

@@ -1,17 +1,16 @@
 // `voxnorm eval` and `voxnorm compare` through the binary.
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "test_support.hpp"
 #include "voxnorm/normals.hpp"
 #include "voxnorm/shapes.hpp"
 
-#include <set>
-
 namespace voxnorm {
 namespace {
 
-using test::run_cli;
 using test::q;
+using test::run_cli;
 
 TEST(EvalCli, JsonHasEveryFamilyForEachMethod) {
   test::ScratchDir dir;
@@ -24,7 +23,8 @@ TEST(EvalCli, JsonHasEveryFamilyForEachMethod) {
     EXPECT_GT(row["raw"]["voxels"].get<std::size_t>(), 0u);
     EXPECT_GE(row["ra2"]["mean"].get<double>() + 1e-9, row["ra2_floor"].get<double>() - 1.0);
   }
-  for (const char* f : {"sphere", "torus", "ellipsoid", "plate", "bowl", "cube-face", "cube-edge", "cube-corner"})
+  for (const char* f : {"sphere", "torus", "ellipsoid", "plate", "bowl", "cube-face", "cube-edge",
+                        "cube-corner", "capsule", "superellipsoid", "slab"})
     EXPECT_TRUE(families.count(f)) << f;
   EXPECT_EQ(j["rows"].size(), 2 * families.size());
 }
@@ -57,7 +57,8 @@ TEST(EvalCli, MeshesAreVoxelizedAndEvaluated) {
       "OFF\n6 8 0\n1 0 0\n-1 0 0\n0 1 0\n0 -1 0\n0 0 1\n0 0 -1\n"
       "3 0 4 2\n3 2 4 1\n3 1 4 3\n3 3 4 0\n3 0 2 5\n3 2 1 5\n3 1 3 5\n3 3 0 5\n";
   test::write_bytes(dir / "meshes" / "octa.off", std::vector<std::uint8_t>(off.begin(), off.end()));
-  const auto r = run_cli("eval --fast --methods default --json --resolution 64 --meshes " + q(dir / "meshes"), dir.path());
+  const auto r = run_cli("eval --fast --methods default --json --resolution 64 --meshes " + q(dir / "meshes"),
+                         dir.path());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   bool found = false;
@@ -75,7 +76,8 @@ TEST(CompareCli, ModelAgainstItselfAndAgainstRecomputed) {
   test::ScratchDir dir;
   const ExampleModel ex = make_example_model();
   Model with_normals = ex.model;
-  for (Section& s : with_normals.sections) recompute_section_normals(s, NormalTable::red_alert_2(), NormalOptions{}, false);
+  for (Section& s : with_normals.sections)
+    recompute_section_normals(s, NormalTable::red_alert_2(), NormalOptions{}, false);
   test::write_bytes(dir / "a.vxl", write_vxl(with_normals));
   auto r = run_cli("compare " + q(dir / "a.vxl") + " " + q(dir / "a.vxl") + " --json", dir.path());
   ASSERT_EQ(r.exit_code, 0) << r.err;

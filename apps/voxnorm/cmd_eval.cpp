@@ -53,7 +53,9 @@ void print_markdown(const std::vector<EvaluationRow>& rows, const EvalArgs& a, c
       << "4-12 (major 2.5×), ellipsoids (s, 0.7s, 0.45s), a 1-voxel plate (sign-agnostic), bowls (lower\n"
       << "hemispherical shells 2-4 thick, the rim left out), a 20³ cube (face interiors at least 5 cells "
          "from\n"
-      << "an edge, edges to the edge bisector, corners to the corner bisector)";
+      << "an edge, edges to the edge bisector, corners to the corner bisector), capsules (radius 5-12, axis\n"
+      << "3R), superellipsoids (|x/a|^p + |y/b|^p + |z/c|^p = 1, p 3-6, a box with rounded edges) and\n"
+      << "tilted slabs (discs of radius 14 and thickness 2-8, the rim left out)";
   if (!a.meshes.empty())
     out << ", and the closed meshes of `" << a.meshes << "` voxelized at " << a.resolution
         << " voxels on the longest axis, truth = nearest triangle's normal";

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "voxnorm/shapes.hpp"
@@ -197,6 +198,75 @@ std::vector<TruthShape> standard_shapes(bool fast) {
       };
       shapes.push_back(std::move(s));
     }
+  }
+  // The shapes below come after the others (which keep their draws of the seed).
+  // Capsules: a cylinder of radius R capped with hemispheres, its axis 3R long.
+  const std::vector<double> capsule_radii = fast ? std::vector<double>{6} : std::vector<double>{5, 8, 12};
+  for (double R : capsule_radii) {
+    const double half = 1.5 * R;
+    const int size = static_cast<int>(2 * (half + R)) + 10;
+    auto axis_point = [half](const Vec3& q) { return Vec3{0, 0, std::clamp(q[2], -half, half)}; };
+    shapes.push_back(make(
+        "capsule", "capsule R" + std::to_string(int(R)), size, placed_in(size, true),
+        [R, axis_point](const Vec3& q) {
+          const Vec3 c = axis_point(q);
+          return std::hypot(q[0] - c[0], q[1] - c[1], q[2] - c[2]) - R;
+        },
+        [axis_point](const Vec3& q) {
+          const Vec3 c = axis_point(q);
+          return Vec3{q[0] - c[0], q[1] - c[1], q[2] - c[2]};
+        }));
+  }
+  // Superellipsoids |x/a|ᵖ + |y/b|ᵖ + |z/c|ᵖ = 1: boxes with rounded edges and corners, whose
+  // curvature changes along the surface.
+  struct Super {
+    double p;
+    Vec3 axes;
+  };
+  const std::vector<Super> supers =
+      fast ? std::vector<Super>{{4, {12, 10, 8}}}
+           : std::vector<Super>{
+                 {3, {14, 11, 8}}, {4, {12, 10, 8}}, {4, {16, 16, 16}}, {3, {24, 18, 12}}, {6, {20, 20, 12}}};
+  for (const Super& e : supers) {
+    const int size = static_cast<int>(2 * std::max({e.axes[0], e.axes[1], e.axes[2]})) + 10;
+    auto number = [](double v) { return std::to_string(static_cast<int>(v)); };
+    const std::string name = "superellipsoid p" + number(e.p) + " " + number(e.axes[0]) + "x" +
+                             number(e.axes[1]) + "x" + number(e.axes[2]);
+    shapes.push_back(make(
+        "superellipsoid", name, size, placed_in(size, true),
+        [e](const Vec3& q) {
+          double f = 0;
+          for (int k = 0; k < 3; ++k) f += std::pow(std::abs(q[k] / e.axes[k]), e.p);
+          // Scaled so that it is near a distance at the surface (the sign is what counts).
+          return (std::pow(f, 1 / e.p) - 1) * std::min({e.axes[0], e.axes[1], e.axes[2]});
+        },
+        [e](const Vec3& q) {  // the gradient of Σ|q_k/a_k|ᵖ
+          Vec3 g;
+          for (int k = 0; k < 3; ++k) {
+            const double u = q[k] / e.axes[k];
+            g[k] = (u < 0 ? -1 : 1) * std::pow(std::abs(u), e.p - 1) / e.axes[k];
+          }
+          return g;
+        }));
+  }
+  // Tilted slabs: discs of radius 14 and thickness t at random tilts, scored on their two faces
+  // (the rim, a sharp edge, is left out: voxels within 4 cells of it in the disc's plane).
+  const std::vector<double> slab_thicknesses =
+      fast ? std::vector<double>{3} : std::vector<double>{2, 3, 5, 8};
+  for (double t : slab_thicknesses) {
+    constexpr double disc = 14;
+    const int size = static_cast<int>(2 * disc) + 10;
+    const Placed placed = placed_in(size, true);
+    shapes.push_back(make(
+        "slab", "slab t" + std::to_string(int(t)), size, placed,
+        [t](const Vec3& q) { return std::max(std::abs(q[2]) - t / 2, std::hypot(q[0], q[1]) - disc); },
+        [](const Vec3& q) {
+          return Vec3{0, 0, q[2] < 0 ? -1.0 : 1.0};
+        }));
+    shapes.back().include = [placed](int x, int y, int z) {
+      const Vec3 q = placed.local({x + 0.5, y + 0.5, z + 0.5});
+      return std::hypot(q[0], q[1]) < disc - 4;
+    };
   }
   return shapes;
 }

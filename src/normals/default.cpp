@@ -10,11 +10,13 @@
 // The scale is chosen per voxel (MultiScaleEstimator, below): the largest one that agrees with
 // every finer one. estimate.cpp then smooths the result between neighbours (smoothing.cpp).
 //
-// The weight is separable, w(d) = b(dx)·b(dy)·b(dz). For σ ≥ 1.5, b is five box filters in a
-// row (a B-spline close to a Gaussian), which makes the moments of the whole grid computable
-// with running sums in a time that does not depend on the radius (the "grid" path); for few
-// voxels or small radii the direct sum over the (2H+1)³ support, or the rows path, is faster.
-// All give the same numbers (tests check it). Below σ = 1.5, b is a sampled Gaussian.
+// The weight is separable, w(d) = b(dx)·b(dy)·b(dz). Below σ = 2 (radii below 4, the default
+// 3.54 and the TS preset 1.7 among them), b is a sampled Gaussian: the product is isotropic, so
+// a curved surface is weighed alike in every direction. From σ = 2 up, b is five box filters in
+// a row (a B-spline close to a Gaussian, slightly less round), which makes the moments of the
+// whole grid computable with running sums in a time that does not depend on the radius (the
+// "grid" path); for few voxels or small radii the direct sum over the (2H+1)³ support, or the
+// rows path, is faster. All give the same numbers (tests check it).
 #include <algorithm>
 #include <optional>
 #include <span>
@@ -64,8 +66,11 @@ void box_pass(double* line, int begin, int end, int h, std::vector<double>& scra
 }
 
 constexpr int box_count = 5;
-// Below this σ the weight is a sampled Gaussian rather than a cascade of boxes.
-constexpr double small_sigma = 1.5;
+// Below this σ the weight is a sampled Gaussian rather than a cascade of boxes. The boxes are
+// there for the grid path, which pays off only at large radii; at σ = 1.77 (the default radius)
+// the Gaussian measured 0.77° on the spheres against the boxes' 0.87 (slabs 0.89 vs 1.06,
+// superellipsoids 2.14 vs 2.23), the meshes within ±0.05.
+constexpr double small_sigma = 2.0;
 // Measured on this machine (ta_omcv, one thread): the grid path costs about as much per grid cell
 // as the direct path does per 300 neighbourhood cells of a voxel.
 constexpr double grid_cost_per_cell = 300;
@@ -149,9 +154,9 @@ class MomentScale {
               Summation summation, std::span<const std::array<int, 3>> voxels, unsigned threads)
       : surface_(surface) {
     if (sigma < small_sigma) {
-      // Few boxes of half-width 0 or 1 are a poor bell at this size: a sampled Gaussian over
-      // ±2.5σ (at most 9 cells a side), summed directly or by rows (not over the whole grid,
-      // whose running sums need boxes).
+      // A sampled Gaussian over ±2.5σ (at most 5 cells a side), summed directly or by rows
+      // (the cost model does not choose the grid path, whose running sums need boxes; asked
+      // for, it smooths its lines with the tabulated weight).
       reach_ = static_cast<int>(std::ceil(2.5 * sigma));
       weights_.assign(static_cast<std::size_t>(2 * reach_ + 1), 0.0);
       for (int k = -reach_; k <= reach_; ++k)

@@ -18,7 +18,6 @@
 
 namespace voxnorm::detail {
 
-// Per-thread working memory, so that no estimator allocates per voxel.
 // The outside cells of an orientation ball around a voxel, summed (gather_outside): Σ w_i and
 // Σ |w_i| of their offsets d_i weighted by 1/|d_i|⁴, and which of the 26 neighbours are outside
 // (bit (dx + 1) + 3·(dy + 1) + 9·(dz + 1)).
@@ -31,6 +30,7 @@ struct OutsideCells {
   }
 };
 
+// Per-thread working memory, so that no estimator allocates per voxel.
 struct Scratch {
   std::vector<int> indices;
   OutsideCells outside;  // see gather_outside

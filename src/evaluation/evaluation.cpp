@@ -78,6 +78,21 @@ std::vector<TruthShape> standard_shapes(bool fast) {
     return Placed{rotate ? random_rotation(rng) : Matrix{1, 0, 0, 0, 1, 0, 0, 0, 1},
                   {size / 2.0 + offset(rng), size / 2.0 + offset(rng), size / 2.0 + offset(rng)}};
   };
+  // The points within `radius` of a core curve (its nearest point to q: `core`), rotated at
+  // random: tori and capsules.
+  auto add_tube = [&](const std::string& family, const std::string& name, int size,
+                      std::function<Vec3(const Vec3&)> core, double radius) {
+    shapes.push_back(make(
+        family, name, size, placed_in(size, true),
+        [core, radius](const Vec3& q) {
+          const Vec3 c = core(q);
+          return std::hypot(q[0] - c[0], q[1] - c[1], q[2] - c[2]) - radius;
+        },
+        [core](const Vec3& q) {
+          const Vec3 c = core(q);
+          return Vec3{q[0] - c[0], q[1] - c[1], q[2] - c[2]};
+        }));
+  };
   const std::vector<double> sphere_radii =
       fast ? std::vector<double>{10} : std::vector<double>{6, 8, 10, 16, 24, 40};
   for (double R : sphere_radii) {
@@ -95,16 +110,7 @@ std::vector<TruthShape> standard_shapes(bool fast) {
       const double rho = std::hypot(q[0], q[1]);
       return rho > 0 ? Vec3{major * q[0] / rho, major * q[1] / rho, 0} : Vec3{major, 0, 0};
     };
-    shapes.push_back(make(
-        "torus", "torus a" + std::to_string(int(a)), size, placed_in(size, true),
-        [a, ring](const Vec3& q) {
-          const Vec3 c = ring(q);
-          return std::hypot(q[0] - c[0], q[1] - c[1], q[2] - c[2]) - a;
-        },
-        [ring](const Vec3& q) {
-          const Vec3 c = ring(q);
-          return Vec3{q[0] - c[0], q[1] - c[1], q[2] - c[2]};
-        }));
+    add_tube("torus", "torus a" + std::to_string(int(a)), size, ring, a);
   }
   const std::vector<double> ellipsoid_sizes = fast ? std::vector<double>{14} : std::vector<double>{14, 24};
   for (double s : ellipsoid_sizes) {
@@ -206,16 +212,7 @@ std::vector<TruthShape> standard_shapes(bool fast) {
     const double half = 1.5 * R;
     const int size = static_cast<int>(2 * (half + R)) + 10;
     auto axis_point = [half](const Vec3& q) { return Vec3{0, 0, std::clamp(q[2], -half, half)}; };
-    shapes.push_back(make(
-        "capsule", "capsule R" + std::to_string(int(R)), size, placed_in(size, true),
-        [R, axis_point](const Vec3& q) {
-          const Vec3 c = axis_point(q);
-          return std::hypot(q[0] - c[0], q[1] - c[1], q[2] - c[2]) - R;
-        },
-        [axis_point](const Vec3& q) {
-          const Vec3 c = axis_point(q);
-          return Vec3{q[0] - c[0], q[1] - c[1], q[2] - c[2]};
-        }));
+    add_tube("capsule", "capsule R" + std::to_string(int(R)), size, axis_point, R);
   }
   // Superellipsoids |x/a|ᵖ + |y/b|ᵖ + |z/c|ᵖ = 1: boxes with rounded edges and corners, whose
   // curvature changes along the surface.

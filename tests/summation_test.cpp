@@ -70,6 +70,43 @@ TEST(Summation, GridEqualsDirectOnThinParts) {
 
 // The bit rows the direct sums read hold exactly the surface's inside cells, and read as outside
 // beyond the grid on both sides (windows start left of the grid for voxels near x = 0).
+// `default` sums the moments of the voxels it is told of column by column, each plane of a
+// column's neighbourhood once for all of its voxels; a voxel it was not told of is summed on its
+// own. Both give the same normals, bit for bit (the same sums in the same order), on a shape with
+// columns of many voxels, of one, and with gaps, and at the grid's faces.
+TEST(Summation, ColumnBatchesEqualOneVoxelAtATime) {
+  const VoxelGrid grid = digitize(
+      [](const Vec3& p) {
+        const double ball = std::hypot(p[0] - 9.3, p[1] - 8.1, p[2] - 9.6) - 7.2;
+        const double slab = std::max(std::abs(p[2] - 3.0) - 1.5,
+                                     std::max(std::abs(p[0] - 9) - 8.0, std::abs(p[1] - 9) - 8.0));
+        return std::min(ball, slab);  // a ball standing on a plate, the plate touching the grid's sides
+      },
+      19, 19, 19, [](int, int, int) { return std::uint8_t{1}; });
+  const Surface surface(grid, ShellPolicy::shell26);
+  for (double radius : {1.7, 3.54}) {
+    NormalOptions options;
+    options.radius = radius;
+    options.threads = 2;
+    const auto& shell = surface.shell();
+    const auto estimator = detail::make_estimator(surface, options, shell);
+    std::vector<Vec3> batched(shell.size());
+    std::vector<double> batched_disagreement(shell.size());
+    estimator->estimate_all(shell, batched.data(), batched_disagreement.data(), 2);
+    detail::Scratch scratch;
+    std::size_t checked = 0;
+    for (std::size_t i = 0; i < shell.size(); ++i) {
+      const auto& p = shell[i];
+      double disagreement = 0;
+      const Vec3 alone = estimator->normal_and_disagreement(p[0], p[1], p[2], scratch, &disagreement);
+      ASSERT_EQ(batched[i], alone) << p[0] << " " << p[1] << " " << p[2] << " r " << radius;
+      ASSERT_EQ(batched_disagreement[i], disagreement) << p[0] << " " << p[1] << " " << p[2];
+      ++checked;
+    }
+    EXPECT_GT(checked, 500u);
+  }
+}
+
 TEST(OccupancyBits, WindowsAreTheInsideCellsAndOutsideBeyondTheGrid) {
   const VoxelGrid blob =
       digitize([](const Vec3& p) { return std::hypot(p[0] - 9.3, p[1] - 6.8, p[2] - 7.1) - 6.5; }, 19, 14, 15,

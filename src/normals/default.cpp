@@ -18,6 +18,7 @@
 // "grid" path); for few voxels or small radii the direct sum over the (2H+1)³ support, or the
 // rows path, is faster. All give the same numbers (tests check it).
 #include <algorithm>
+#include <limits>
 #include <optional>
 #include <span>
 
@@ -429,7 +430,7 @@ class MultiScaleEstimator : public Estimator {
  public:
   MultiScaleEstimator(const Surface& surface, double radius, Summation summation,
                       std::span<const std::array<int, 3>> voxels, unsigned threads)
-      : bits_(surface, threads) {
+      : bits_(surface, threads), surface_(surface) {
     const double largest = radius / 2;
     std::vector<double> noise_deg;          // per scale
     for (double ratio : {0.5, 0.7, 1.0}) {  // finest first
@@ -459,6 +460,59 @@ class MultiScaleEstimator : public Estimator {
   Vec3 normal_and_disagreement(int x, int y, int z, Scratch& scratch, double* disagreement) const override {
     std::array<LocalMoments, 3> m;
     direct_moments(x, y, z, m);  // the directly summed scales, in one walk (the others on demand)
+    return finish(x, y, z, m, scratch, disagreement);
+  }
+
+  // Column by column: the voxels of one column (x, y) share the planes of their neighbourhoods
+  // (DirectSums::sum_column; on ta_omcv 3.9 planes a voxel instead of 11), the same numbers as
+  // one by one. Each column's voxels are finished as soon as they are summed, so that nothing
+  // larger than the normals goes through memory.
+  void estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* normals, double* disagreements,
+                    unsigned threads) const override {
+    const std::size_t nx = static_cast<std::size_t>(surface_.nx()), columns = nx * surface_.ny();
+    if (direct_count_ == 0 || !fused_->usable() || voxels.empty() || columns == 0 ||
+        voxels.size() >= std::numeric_limits<std::uint32_t>::max())
+      return Estimator::estimate_all(voxels, normals, disagreements, threads);
+    auto column = [nx](const std::array<int, 3>& v) {
+      return static_cast<std::size_t>(v[0]) + nx * static_cast<std::size_t>(v[1]);
+    };
+    std::vector<std::uint32_t> first(columns + 1, 0), order(voxels.size());  // voxels by column
+    for (const auto& v : voxels) ++first[column(v) + 1];
+    for (std::size_t c = 0; c < columns; ++c) first[c + 1] += first[c];
+    {
+      std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
+      for (std::size_t i = 0; i < voxels.size(); ++i)
+        order[fill[column(voxels[i])]++] = static_cast<std::uint32_t>(i);
+    }
+    parallel_for(columns, threads, 16, [&](std::size_t begin, std::size_t end) {
+      Scratch scratch;
+      std::vector<int> zs;
+      std::vector<LocalMoments> sums;
+      for (std::size_t c = begin; c < end; ++c) {
+        const std::span<std::uint32_t> ids(order.data() + first[c], first[c + 1] - first[c]);
+        if (ids.empty()) continue;
+        std::sort(ids.begin(), ids.end(),
+                  [&](std::uint32_t a, std::uint32_t b) { return voxels[a][2] < voxels[b][2]; });
+        zs.clear();
+        for (std::uint32_t i : ids) zs.push_back(voxels[i][2]);  // a voxel asked twice is summed twice
+        sums.resize(zs.size() * direct_count_);
+        const int x = static_cast<int>(c % nx), y = static_cast<int>(c / nx);
+        fused_->sum_column(x, y, zs, sums.data());
+        for (std::size_t j = 0; j < ids.size(); ++j) {
+          std::array<LocalMoments, 3> m;
+          place_direct(sums.data() + j * direct_count_, m);
+          double disagreement;
+          normals[ids[j]] = finish(x, y, zs[j], m, scratch, &disagreement);
+          if (disagreements) disagreements[ids[j]] = disagreement;
+        }
+      }
+    });
+  }
+
+ private:
+  // The scale rule, from the moments of the directly summed scales (the others summed here).
+  Vec3 finish(int x, int y, int z, std::array<LocalMoments, 3>& m, Scratch& scratch,
+              double* disagreement) const {
     auto normal_of = [&](std::size_t k, bool& gathered) {
       const MomentScale& s = *scales_[k];
       if (s.strategy() != Summation::direct) m[k] = s.moments(x, y, z);
@@ -479,7 +533,12 @@ class MultiScaleEstimator : public Estimator {
     return n[chosen];
   }
 
- private:
+  // The directly summed scales' moments (direct_count_ of them, finest first) into their places.
+  void place_direct(const LocalMoments* sums, std::array<LocalMoments, 3>& m) const {
+    for (std::size_t k = 0, d = 0; k < scales_.size(); ++k)
+      if (scales_[k]->strategy() == Summation::direct) m[k] = sums[d++];
+  }
+
   // The moments of every directly summed scale, in one walk over the largest one's
   // neighbourhood (DirectSums; each scale's own direct sum beyond its reach limit).
   void direct_moments(int x, int y, int z, std::array<LocalMoments, 3>& m) const {
@@ -490,8 +549,7 @@ class MultiScaleEstimator : public Estimator {
     } else {
       for (std::size_t k = 0; k < direct_count_; ++k) sums[k] = direct_[k]->direct(x, y, z);
     }
-    for (std::size_t k = 0, d = 0; k < scales_.size(); ++k)
-      if (scales_[k]->strategy() == Summation::direct) m[k] = sums[d++];
+    place_direct(sums.data(), m);
   }
 
   static constexpr double default_radius = 3.54;  // NormalOptions' default
@@ -502,6 +560,7 @@ class MultiScaleEstimator : public Estimator {
   std::array<const MomentScale*, 3> direct_{};  // the directly summed scales, finest first
   std::size_t direct_count_ = 0;
   std::optional<DirectSums> fused_;  // the directly summed scales together
+  const Surface& surface_;
   std::array<std::array<double, 3>, 3> agreement_{};
 };
 

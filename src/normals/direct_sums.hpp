@@ -115,6 +115,21 @@ class DirectSums {
   }
   // The moments of every scale at (x, y, z), out[0 .. scales).
   void sum(int x, int y, int z, std::array<LocalMoments, max_scales>& out) const { sum(x, y, z, out.data()); }
+  // The same for the voxels (x, y, zs[i]) of one column, zs ascending: out[i · scales + k]. Each
+  // plane of the column's neighbourhood is summed once for all of them; the numbers are those
+  // of sum().
+  void sum_column(int x, int y, std::span<const int> zs, LocalMoments* out) const {
+    switch (count_) {
+      case 1:
+        return tables_ == 2 ? column<1, double, 1, 2>(x, y, zs, out) : column<1, double, 1, 0>(x, y, zs, out);
+      case 2:
+        return tables_ == 2 ? column<2, Double2, 2, 2>(x, y, zs, out)
+                            : column<2, Double2, 2, 0>(x, y, zs, out);
+      default:
+        return tables_ == 2 ? column<3, Double2, 2, 2>(x, y, zs, out)
+                            : column<3, Double2, 2, 0>(x, y, zs, out);
+    }
+  }
 
  private:
   void sum(int x, int y, int z, LocalMoments* out) const {
@@ -137,12 +152,26 @@ class DirectSums {
   // the same order as a sum of its scale alone would: the vectors change no result.
   // T: the tables a row reads, when fixed at compile time (0: tables_). Without Second, only the
   // mass and the first moment are summed (the second moments stay 0).
-  template <std::size_t N, typename V, std::size_t W, std::size_t T, bool Second = true>
-  [[gnu::always_inline]] inline void sum_scales(int x, int y, int z, LocalMoments* out) const {
-    constexpr std::size_t Q = Second ? 3 : 2;  // the powers of dx a row's sums need
-    constexpr std::size_t L = N == 3 ? 4 : N;  // lanes_
-    constexpr std::size_t NV = (L + W - 1) / W;
+  template <std::size_t N, typename V, std::size_t W>
+  struct Lanes {
+    static constexpr std::size_t L = N == 3 ? 4 : N;  // lanes_
+    static constexpr std::size_t NV = (L + W - 1) / W;
     static_assert(NV * W == L);
+    // Per lane (scale), over one plane dz of the neighbourhood: Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1),
+    // wy·dy²·s0.
+    struct Plane {
+      V partial[6][NV];
+    };
+  };
+
+  // One plane z + dz (= pz) of the neighbourhood of (x, y, ·): its rows summed with their dy
+  // factors. It depends on x, y and pz only, so the voxels of one column share it.
+  template <std::size_t N, typename V, std::size_t W, std::size_t T, bool Second>
+  [[gnu::always_inline]] inline void plane_sums(int x, int y, int pz,
+                                                typename Lanes<N, V, W>::Plane& plane) const {
+    using Ln = Lanes<N, V, W>;
+    constexpr std::size_t Q = Second ? 3 : 2;  // the powers of dx a row's sums need
+    constexpr std::size_t L = Ln::L, NV = Ln::NV;
     auto add = [](V& v, const double* p) {  // v += p[0 .. W)
       V t;
       std::memcpy(&t, p, sizeof t);
@@ -150,52 +179,106 @@ class DirectSums {
     };
     const int reach = reach_max_;
     const std::uint64_t row_mask = (std::uint64_t{1} << (2 * reach + 1)) - 1;
-    for (std::size_t k = 0; k < N; ++k) out[k] = LocalMoments{};
-    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
-      // Per lane (scale): Σ_dy wy·(s0, s1, s2), wy·dy·(s0, s1), wy·dy²·s0.
-      V partial[6][NV] = {};
-      for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface_.ny() - 1 - y); ++dy) {
-        const std::uint64_t row = bits_.window(x - reach, y + dy, z + dz) & row_mask;
-        if (!row) continue;
-        V sums[3][NV] = {};  // Σ b(dx)·inside·dxᵏ, k = 0, 1, 2, of every lane
-        for (std::size_t c = 0; c < (T ? T : tables_); ++c) {
-          const double* e = table_.data() + (c * 256 + ((row >> (8 * c)) & 0xFF)) * (3 * L);
-          for (std::size_t q = 0; q < Q; ++q)
-            for (std::size_t v = 0; v < NV; ++v) add(sums[q][v], e + q * L + v * W);
-        }
-        const double* row_weight = row_weights_.data() + static_cast<std::size_t>(dy + reach) * (3 * L);
-        for (std::size_t v = 0; v < NV; ++v) {
-          V w[3] = {};  // w, w·dy, w·dy²
-          for (std::size_t q = 0; q < Q; ++q) add(w[q], row_weight + q * L + v * W);
-          partial[0][v] += w[0] * sums[0][v], partial[1][v] += w[0] * sums[1][v];
-          partial[3][v] += w[1] * sums[0][v];
-          if constexpr (Second) {
-            partial[2][v] += w[0] * sums[2][v];
-            partial[4][v] += w[1] * sums[1][v], partial[5][v] += w[2] * sums[0][v];
-          }
-        }
+    auto& partial = plane.partial;
+    for (auto& row : partial)
+      for (auto& v : row) v = V{};
+    for (int dy = std::max(-reach, -y); dy <= std::min(reach, surface_.ny() - 1 - y); ++dy) {
+      const std::uint64_t row = bits_.window(x - reach, y + dy, pz) & row_mask;
+      if (!row) continue;
+      V sums[3][NV] = {};  // Σ b(dx)·inside·dxᵏ, k = 0, 1, 2, of every lane
+      for (std::size_t c = 0; c < (T ? T : tables_); ++c) {
+        const double* e = table_.data() + (c * 256 + ((row >> (8 * c)) & 0xFF)) * (3 * L);
+        for (std::size_t q = 0; q < Q; ++q)
+          for (std::size_t v = 0; v < NV; ++v) add(sums[q][v], e + q * L + v * W);
       }
-      for (std::size_t k = 0; k < N; ++k) {
-        const double w = weight_[k][static_cast<std::size_t>(dz + reach)];
-        if (w == 0) continue;
-        double p[6];
-        for (std::size_t j = 0; j < 6; ++j) {
-          if constexpr (W == 1) {
-            p[j] = partial[j][k];
-          } else {
-            p[j] = partial[j][k / W][k % W];
-          }
+      const double* row_weight = row_weights_.data() + static_cast<std::size_t>(dy + reach) * (3 * L);
+      for (std::size_t v = 0; v < NV; ++v) {
+        V w[3] = {};  // w, w·dy, w·dy²
+        for (std::size_t q = 0; q < Q; ++q) add(w[q], row_weight + q * L + v * W);
+        partial[0][v] += w[0] * sums[0][v], partial[1][v] += w[0] * sums[1][v];
+        partial[3][v] += w[1] * sums[0][v];
+        if constexpr (Second) {
+          partial[2][v] += w[0] * sums[2][v];
+          partial[4][v] += w[1] * sums[1][v], partial[5][v] += w[2] * sums[0][v];
         }
-        const double wd = w * dz, wdd = wd * dz;
-        LocalMoments& m = out[k];
-        m.mass += w * p[0];
-        m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
-        if constexpr (!Second) continue;
-        m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
-        m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
       }
     }
   }
+
+  // Folds plane dz into the moments of every scale.
+  template <std::size_t N, typename V, std::size_t W, bool Second>
+  [[gnu::always_inline]] inline void fold_plane(int dz, const typename Lanes<N, V, W>::Plane& plane,
+                                                LocalMoments* out) const {
+    const int reach = reach_max_;
+    for (std::size_t k = 0; k < N; ++k) {
+      const double w = weight_[k][static_cast<std::size_t>(dz + reach)];
+      if (w == 0) continue;
+      double p[6];
+      for (std::size_t j = 0; j < 6; ++j) {
+        if constexpr (W == 1) {
+          p[j] = plane.partial[j][k];
+        } else {
+          p[j] = plane.partial[j][k / W][k % W];
+        }
+      }
+      const double wd = w * dz, wdd = wd * dz;
+      LocalMoments& m = out[k];
+      m.mass += w * p[0];
+      m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
+      if constexpr (!Second) continue;
+      m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
+      m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
+    }
+  }
+
+  // sum() for N scales (the count fixed at compile time), the lanes of the rows' work in vectors
+  // of type V (W doubles each, or plain doubles for W = 1). Every lane does the same operations in
+  // the same order as a sum of its scale alone would: the vectors change no result.
+  // T: the tables a row reads, when fixed at compile time (0: tables_). Without Second, only the
+  // mass and the first moment are summed (the second moments stay 0).
+  template <std::size_t N, typename V, std::size_t W, std::size_t T, bool Second = true>
+  [[gnu::always_inline]] inline void sum_scales(int x, int y, int z, LocalMoments* out) const {
+    const int reach = reach_max_;
+    for (std::size_t k = 0; k < N; ++k) out[k] = LocalMoments{};
+    typename Lanes<N, V, W>::Plane plane;
+    for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
+      plane_sums<N, V, W, T, Second>(x, y, z + dz, plane);
+      fold_plane<N, V, W, Second>(dz, plane, out);
+    }
+  }
+
+  // sum_scales for the voxels (x, y, zs[i]) of one column (zs ascending): each plane of the
+  // column is summed once and folded into every voxel within reach of it, in the same order as
+  // sum_scales would (the same numbers). `planes`: working memory.
+  template <std::size_t N, typename V, std::size_t W, std::size_t T>
+  void sum_column_scales(int x, int y, std::span<const int> zs, LocalMoments* out,
+                         std::vector<typename Lanes<N, V, W>::Plane>& planes) const {
+    if (zs.empty()) return;
+    const int reach = reach_max_;
+    const int z0 = std::max(0, zs.front() - reach), z1 = std::min(surface_.nz() - 1, zs.back() + reach);
+    planes.resize(static_cast<std::size_t>(z1 - z0 + 1));
+    // Only the planes some voxel reaches (a column can have gaps wider than the reach).
+    std::size_t next = 0;
+    for (int pz = z0; pz <= z1; ++pz) {
+      while (next < zs.size() && zs[next] + reach < pz) ++next;
+      if (next < zs.size() && zs[next] - reach <= pz)
+        plane_sums<N, V, W, T, true>(x, y, pz, planes[static_cast<std::size_t>(pz - z0)]);
+    }
+    for (std::size_t i = 0; i < zs.size(); ++i) {
+      const int z = zs[i];
+      LocalMoments* o = out + i * N;
+      for (std::size_t k = 0; k < N; ++k) o[k] = LocalMoments{};
+      for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz)
+        fold_plane<N, V, W, true>(dz, planes[static_cast<std::size_t>(z + dz - z0)], o);
+    }
+  }
+
+  template <std::size_t N, typename V, std::size_t W, std::size_t T>
+  void column(int x, int y, std::span<const int> zs, LocalMoments* out) const {
+    thread_local std::vector<typename Lanes<N, V, W>::Plane> planes;  // working memory, per thread
+    sum_column_scales<N, V, W, T>(x, y, zs, out, planes);
+  }
+
   // Most reaches (up to 7: σ up to about 3 for `default`) read two tables a row.
   void sum_one_scale(int x, int y, int z, LocalMoments* out) const {
     if (tables_ == 2) return sum_scales<1, double, 1, 2>(x, y, z, out);

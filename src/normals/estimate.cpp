@@ -221,6 +221,21 @@ Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n) {
   return n;
 }
 
+void Estimator::estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* normals, double* disagreements,
+                             unsigned threads) const {
+  parallel_for(voxels.size(), threads, 256, [&](std::size_t begin, std::size_t end) {
+    Scratch scratch;  // one per thread: no allocation per voxel
+    for (std::size_t i = begin; i < end; ++i) {
+      const auto& v = voxels[i];
+      if (disagreements) {
+        normals[i] = normal_and_disagreement(v[0], v[1], v[2], scratch, &disagreements[i]);
+      } else {
+        normals[i] = normal_at(v[0], v[1], v[2], scratch);
+      }
+    }
+  });
+}
+
 }  // namespace detail
 
 namespace {
@@ -230,17 +245,8 @@ std::vector<Vec3> estimate_each(const Surface& surface, std::span<const std::arr
   std::vector<Vec3> normals(voxels.size());
   if (disagreements) disagreements->assign(voxels.size(), 0.0);
   const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(surface, options, voxels);
-  detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
-    detail::Scratch scratch;  // one per thread: no allocation per voxel
-    for (std::size_t i = begin; i < end; ++i) {
-      if (disagreements) {
-        normals[i] = estimator->normal_and_disagreement(voxels[i][0], voxels[i][1], voxels[i][2], scratch,
-                                                        &(*disagreements)[i]);
-      } else {
-        normals[i] = estimator->normal_at(voxels[i][0], voxels[i][1], voxels[i][2], scratch);
-      }
-    }
-  });
+  estimator->estimate_all(voxels, normals.data(), disagreements ? disagreements->data() : nullptr,
+                          options.threads);
   return normals;
 }
 

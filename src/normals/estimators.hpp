@@ -10,6 +10,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <thread>
 #include <vector>
 
@@ -47,6 +48,10 @@ class Estimator {
     *disagreement = 0;
     return normal_at(x, y, z, scratch);
   }
+  // The normals (and, with `disagreements`, the disagreements) of all `voxels` on `threads`:
+  // normal_and_disagreement for each, or whatever gives the same numbers faster.
+  virtual void estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* normals, double* disagreements,
+                            unsigned threads) const;
 };
 
 // `voxels`: the voxels that will be asked for (lets an estimator choose how to sum, and prepare).

@@ -147,11 +147,8 @@ class DirectSums {
   // lanes side by side, two at a time.
   typedef double Double2 __attribute__((vector_size(16)));
 
-  // sum() for N scales (the count fixed at compile time), the lanes of the rows' work in vectors
-  // of type V (W doubles each, or plain doubles for W = 1). Every lane does the same operations in
-  // the same order as a sum of its scale alone would: the vectors change no result.
-  // T: the tables a row reads, when fixed at compile time (0: tables_). Without Second, only the
-  // mass and the first moment are summed (the second moments stay 0).
+  // N scales side by side in L lanes, NV vectors of type V (W doubles each, or plain doubles for
+  // W = 1).
   template <std::size_t N, typename V, std::size_t W>
   struct Lanes {
     static constexpr std::size_t L = N == 3 ? 4 : N;  // lanes_

@@ -95,8 +95,8 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
     SCOPED_TRACE(family);
     EXPECT_EQ(r.raw.flips, 0u);
     if (family == "cube-edge") continue;  // sharp edges have no target (reported apart)
-    // Superellipsoids miss the 0.3° (0.50 RA2, README): their rounded edges curve as tightly as
-    // a torus of minor radius 4, and every method is at 0.49 or more there. Guarded at its level.
+    // Superellipsoids miss the 0.3° (0.47 RA2, README): their rounded edges curve as tightly as
+    // a torus of minor radius 4, and every other method is at 0.49 or more there. Guarded at its level.
     const double allowed = family == "superellipsoid" ? 0.6 : 0.3;
     EXPECT_LE(r.ra2.mean - r.ra2_floor, allowed);
     EXPECT_LE(r.ts.mean - r.ts_floor, allowed);

@@ -159,7 +159,68 @@ Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ba
   return orient_by_outside(buffer, n);
 }
 
+namespace {
+
+Vec3 cross(const Vec3& a, const Vec3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+
+// The common case of smallest_eigenvector without trigonometry: a positive semi-definite matrix
+// whose smallest eigenvalue stands well apart from the others (a planar neighbourhood), which is
+// what `default` and the refit meet most. The characteristic polynomial p(λ) = det(A − λI) is
+// convex and decreasing from 0 to its smallest root, so Newton's method from below climbs to it
+// without overshooting; the eigenvector is the largest cross product of two rows of A − λI.
+// False where that does not hold or does not converge quickly (Eigen then decides).
+bool separated_smallest_eigenvector(const std::array<double, 9>& m, Vec3& vector, double& smallest,
+                                    double& middle) {
+  const double a00 = m[0], a11 = m[4], a22 = m[8], a01 = m[1], a02 = m[2], a12 = m[5];
+  const double c2 = a00 + a11 + a22;
+  const double c1 = a00 * a11 - a01 * a01 + a00 * a22 - a02 * a02 + a11 * a22 - a12 * a12;
+  const double c0 =
+      a00 * (a11 * a22 - a12 * a12) - a01 * (a01 * a22 - a12 * a02) + a02 * (a01 * a12 - a11 * a02);
+  if (!(c2 > 0 && c1 > 0 && c0 >= 0)) return false;
+  double lambda = c0 / c1;  // the first step from 0
+  bool converged = false;
+  for (int step = 0; step < 8 && !converged; ++step) {
+    const double value = ((c2 - lambda) * lambda - c1) * lambda + c0;
+    const double slope = (2 * c2 - 3 * lambda) * lambda - c1;
+    if (!(slope < 0)) return false;
+    const double change = value / slope;
+    lambda -= change;
+    // Quadratic convergence: once a step is below 1e-9 of the trace, the error left is below
+    // 1e-18 of it divided by the gap to the next root, at least 1e-2 of the trace (below).
+    converged = std::abs(change) <= 1e-9 * c2;
+  }
+  if (!converged) return false;
+  // The other two roots: their sum is c2 − λ and their product c1 − λ·(c2 − λ).
+  const double rest = c2 - lambda, discriminant = rest * rest - 4 * (c1 - lambda * rest);
+  const double next = (rest - std::sqrt(std::max(0.0, discriminant))) / 2;
+  if (!(next - lambda > 1e-2 * c2)) return false;
+  const Vec3 r0{a00 - lambda, a01, a02}, r1{a01, a11 - lambda, a12}, r2{a02, a12, a22 - lambda};
+  const Vec3 candidates[3] = {cross(r0, r1), cross(r0, r2), cross(r1, r2)};
+  double best = 0;
+  for (const Vec3& c : candidates)
+    if (const double d = dot(c, c); d > best) best = d, vector = c;
+  // The cross products are the columns of the adjugate, g₁·g₂·u·uᵀ (u the eigenvector, g the
+  // gaps from λ to the other roots): the longest is at least g₁·g₂/√3, unless rounding ruled.
+  if (!(best > 1e-6 * (next - lambda) * (next - lambda) * (next - lambda) * (next - lambda))) return false;
+  const double length = std::sqrt(best);
+  vector = {vector[0] / length, vector[1] / length, vector[2] / length};
+  smallest = lambda;
+  middle = next;
+  return true;
+}
+
+}  // namespace
+
 Vec3 smallest_eigenvector(const std::array<double, 9>& m, double* smallest, double* middle) {
+  Vec3 vector;
+  double low = 0, mid = 0;
+  if (separated_smallest_eigenvector(m, vector, low, mid)) {
+    if (smallest) *smallest = low;
+    if (middle) *middle = mid;
+    return vector;
+  }
   Eigen::Matrix3d a;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) a(r, c) = m[3 * r + c];

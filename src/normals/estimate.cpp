@@ -168,8 +168,8 @@ Vec3 cross(const Vec3& a, const Vec3& b) {
 // The common case of smallest_eigenvector without trigonometry: a positive semi-definite matrix
 // whose smallest eigenvalue stands well apart from the others (a planar neighbourhood), which is
 // what `default` and the refit meet most. The characteristic polynomial p(λ) = det(A − λI) is
-// convex and decreasing from 0 to its smallest root, so Newton's method from below climbs to it
-// without overshooting; the eigenvector is the largest cross product of two rows of A − λI.
+// convex and decreasing from 0 to its smallest root, so Newton's and Halley's methods from below
+// climb to it; the eigenvector is the largest cross product of two rows of A − λI.
 // False where that does not hold or does not converge quickly (Eigen then decides).
 bool separated_smallest_eigenvector(const std::array<double, 9>& m, Vec3& vector, double& smallest,
                                     double& middle) {
@@ -179,17 +179,21 @@ bool separated_smallest_eigenvector(const std::array<double, 9>& m, Vec3& vector
   const double c0 =
       a00 * (a11 * a22 - a12 * a12) - a01 * (a01 * a22 - a12 * a02) + a02 * (a01 * a12 - a11 * a02);
   if (!(c2 > 0 && c1 > 0 && c0 >= 0)) return false;
-  double lambda = c0 / c1;  // the first step from 0
+  // Halley's method (cubic convergence) from the first Newton step from 0, c0/c1, which is
+  // below the root.
+  double lambda = c0 / c1;
   bool converged = false;
   for (int step = 0; step < 8 && !converged; ++step) {
     const double value = ((c2 - lambda) * lambda - c1) * lambda + c0;
     const double slope = (2 * c2 - 3 * lambda) * lambda - c1;
-    if (!(slope < 0)) return false;
-    const double change = value / slope;
+    const double curvature = 2 * c2 - 6 * lambda;
+    const double denominator = 2 * slope * slope - value * curvature;
+    if (!(slope < 0 && denominator > 0)) return false;
+    const double change = 2 * value * slope / denominator;
     lambda -= change;
-    // Quadratic convergence: once a step is below 1e-9 of the trace, the error left is below
-    // 1e-18 of it divided by the gap to the next root, at least 1e-2 of the trace (below).
-    converged = std::abs(change) <= 1e-9 * c2;
+    // Once a step is below 1e-7 of the trace, the error left is below about 1e-21 of it over
+    // the squared gap to the next root (at least 1e-2 of the trace, below): 1e-17.
+    converged = std::abs(change) <= 1e-7 * c2;
   }
   if (!converged) return false;
   // The other two roots: their sum is c2 − λ and their product c1 − λ·(c2 − λ).

@@ -93,6 +93,58 @@ TEST(FeatureSmoothing, LeavesAVoxelAloneWhenItsScalesAgreed) {
     EXPECT_EQ(smoothing.smooth(rows, normals, i, 0.0), normals[i]);
 }
 
+// smooth() gathers the ball's shell voxels into a buffer first and weighs them without
+// branches (and counts bits with POPCNT where the processor has it); smooth_walk() visits them
+// one by one. Both must give the same normal and, next to an edge, the same face sums.
+TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const VoxelGrid shapes[] = {
+      box(24, 4, 20),
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 14.2, p[1] - 13.7, p[2] - 12.4) - 11; }, 29, 28,
+               26, [](int, int, int) { return std::uint8_t{1}; }),
+      digitize(
+          [](const Vec3& p) {
+            return std::max(std::abs(p[2] - 6.3) - 1.2, std::hypot(p[0] - 9, p[1] - 9) - 8);
+          },
+          19, 19, 13, [](int, int, int) { return std::uint8_t{1}; }),
+  };
+  std::size_t near_edges = 0, compared = 0;
+  for (const VoxelGrid& grid : shapes) {
+    const Surface surface(grid, ShellPolicy::shell26);
+    const detail::ShellRows rows(surface);
+    const std::vector<Vec3> normals =
+        estimate_normals(surface, surface.shell(), {.method = NormalMethod::gaussian});
+    for (const double radius : {3.54, 1.7, 4.0, 7.0}) {  // rows of up to 7, 3, 9 and 15 cells
+      for (const bool popcount : {true, false}) {
+        const detail::FeatureSmoothing smoothing(radius, detail::feature_angle_deg, popcount);
+        for (std::size_t i = 0; i < normals.size(); ++i) {
+          const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;  // shares 0 to 1
+          detail::FeatureSmoothing::FaceSums a, b;
+          const Vec3 gathered = smoothing.smooth(rows, normals, i, disagreement, &a);
+          const Vec3 walked = smoothing.smooth_walk(rows, normals, i, disagreement, &b);
+          // |a − b| (acos would not resolve below 1e-8 rad).
+          ASSERT_LT(std::hypot(gathered[0] - walked[0], gathered[1] - walked[1], gathered[2] - walked[2]),
+                    1e-12)
+              << radius << " " << i;
+          ASSERT_EQ(smoothing.smooth(rows, normals, i, disagreement), gathered);
+          ASSERT_EQ(smoothing.near_edge(a), smoothing.near_edge(b));
+          ASSERT_EQ(a.smallest_dot, b.smallest_dot);
+          if (!smoothing.near_edge(a)) continue;
+          ++near_edges;
+          ASSERT_EQ(a.count, b.count);
+          ASSERT_NEAR(a.total, b.total, 1e-12 * b.total);
+          for (int k = 0; k < 3; ++k) ASSERT_NEAR(a.mean[k], b.mean[k], 1e-12 * b.total);
+          for (int k = 0; k < 6; ++k) ASSERT_NEAR(a.second[k], b.second[k], 1e-11 * b.total);
+          ++compared;
+        }
+      }
+    }
+  }
+  EXPECT_GT(near_edges, 1000u);
+  EXPECT_EQ(compared, near_edges);
+}
+
 // Next to a cube's edge the moments lean toward it (16°, 7° and 4° at 1, 2 and 3 cells before the
 // refit); the plane of the face's own shell voxels does not, so the face normal comes out exact.
 TEST(FeatureRefit, FaceVoxelsNextToACubeEdgeGetTheFaceNormal) {

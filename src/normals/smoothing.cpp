@@ -41,8 +41,13 @@ std::ptrdiff_t ShellRows::find(int x, int y, int z) const {
   return window(x, y, z) & 1 ? static_cast<std::ptrdiff_t>(first_at(x, y, z)) : -1;
 }
 
-FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg)
+FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg, bool use_popcount)
     : radius_(std::min(radius, (ShellRows::window_cells - 1) / 2.0)) {  // a row's run fits one window
+#if defined(__x86_64__) || defined(__i386__)
+  popcount_ = use_popcount && __builtin_cpu_supports("popcnt");
+#else
+  popcount_ = use_popcount;
+#endif
   radius = radius_;
   const double sigma = radius / 2;
   const double spatial_inverse = 1 / (2 * sigma * sigma);
@@ -71,6 +76,14 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg)
           terms_.push_back(t);
       }
     }
+  for (int dz = -reach, offset = 0; dz <= reach; ++dz)
+    for (int dy = -reach; dy <= reach; ++dy, ++offset) {
+      const std::size_t o = static_cast<std::size_t>(offset);
+      if (half_width_[o] < 0) continue;
+      ball_rows_.push_back({dy, dz, half_width_[o], static_cast<std::uint32_t>(row_first_[o]), row_mask_[o]});
+      widest_run_ = std::max(widest_run_, 2 * half_width_[o] + 1);
+    }
+  ball_cells_ = terms_.size() / terms_per_cell;
   for (int k = 0; k <= angular_steps * angular_range + 1; ++k)
     angular_table_.push_back(std::exp(-double(k) / angular_steps));
 }
@@ -96,12 +109,156 @@ void FeatureSmoothing::for_neighbours(const ShellRows& rows, const std::array<in
   }
 }
 
+namespace {
+
+// For each byte: the positions of its set bits from the lowest (the rest 0), and their count.
+struct ByteBits {
+  std::array<std::uint32_t, 8> positions;
+  std::uint32_t count;
+};
+constexpr std::array<ByteBits, 256> byte_bits = [] {
+  std::array<ByteBits, 256> table{};
+  for (unsigned v = 0; v < 256; ++v)
+    for (unsigned b = 0; b < 8; ++b)
+      if (v >> b & 1) table[v].positions[table[v].count++] = b;
+  return table;
+}();
+
+}  // namespace
+
+template <bool Wide, bool Popcount>
+std::size_t FeatureSmoothing::gather_neighbours(const ShellRows& rows, const std::array<int, 3>& p,
+                                                std::uint32_t* index, std::uint32_t* cell) const {
+  // A row's shell voxels within ±half of p.x are one window's bits, and their indices are
+  // consecutive from first_in(); each byte of bits becomes up to 8 entries written at once, of
+  // which the count of its set bits are kept (the next row's overwrite the rest).
+  std::size_t n = 0;
+  const unsigned ny = static_cast<unsigned>(rows.ny()), nz = static_cast<unsigned>(rows.nz());
+  for (const BallRow& b : ball_rows_) {
+    const int y = p[1] + b.dy, z = p[2] + b.dz;
+    if (static_cast<unsigned>(y) >= ny || static_cast<unsigned>(z) >= nz) continue;
+    const std::size_t r = rows.row(y, z);
+    const int x0 = p[0] - b.half;
+    const std::uint64_t run = rows.window_in(r, x0) & b.mask;
+    const auto j0 = static_cast<std::uint32_t>(rows.first_in<Popcount>(r, x0));
+    auto expand = [&](unsigned byte, std::uint32_t j, std::uint32_t c) {
+      // Four lanes a vector (GCC/Clang vector extensions): 8 entries in four adds and stores.
+      typedef std::uint32_t U32x4 __attribute__((vector_size(16)));
+      const ByteBits& bits = byte_bits[byte];
+      U32x4 low, high;
+      std::memcpy(&low, bits.positions.data(), sizeof low);
+      std::memcpy(&high, bits.positions.data() + 4, sizeof high);
+      const U32x4 base = {c, c, c, c}, first = {j, j + 1, j + 2, j + 3}, next = first + 4;
+      low += base, high += base;
+      std::memcpy(cell + n, &low, sizeof low);
+      std::memcpy(cell + n + 4, &high, sizeof high);
+      std::memcpy(index + n, &first, sizeof first);
+      std::memcpy(index + n + 4, &next, sizeof next);
+      n += bits.count;
+      return bits.count;
+    };
+    const std::uint32_t low = expand(static_cast<unsigned>(run & 0xff), j0, b.first);
+    if constexpr (Wide) expand(static_cast<unsigned>(run >> 8 & 0xff), j0 + low, b.first + 8);
+  }
+  return n;
+}
+
+template <bool Face, bool Popcount>
+Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+                                       double share, FaceSums* face) const {
+  std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
+  double agreements[Face ? gather_capacity + 16 : 1];
+  const auto& p = rows.shell()[i];
+  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, Popcount>(rows, p, index, cell)
+                                        : gather_neighbours<false, Popcount>(rows, p, index, cell);
+  const Vec3& own = normals[i];
+  // Every voxel of the ball (itself included) weighted as if it were a neighbour; the voxel's
+  // own weight is 1 and the others' `share`, which is applied at the end. The conditions are
+  // selects, so the loop has no branch that depends on the data.
+  Vec3 sum{0, 0, 0};
+  double smallest_dot = 1;
+  for (std::size_t e = 0; e < n; ++e) {
+    const Vec3& other = normals[index[e]];
+    const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
+    if constexpr (Face) agreements[e] = agreement;
+    smallest_dot = std::min(smallest_dot, agreement > -0.5 ? agreement : 1.0);
+    const double w = terms_[std::size_t{cell[e]} * terms_per_cell] * angular(1 - agreement);
+    sum[0] += w * other[0], sum[1] += w * other[1], sum[2] += w * other[2];
+  }
+  const double self =
+      terms_[centre_ * terms_per_cell] * angular(1 - (own[0] * own[0] + own[1] * own[1] + own[2] * own[2]));
+  for (int a = 0; a < 3; ++a) sum[a] = share * sum[a] + (1 - share) * self * own[a];
+  if constexpr (Face) {
+    // The face sums only where refit_to_face will use them (near an edge), from the same cells:
+    // the neighbours within feature_face_deg.
+    FaceSums f;
+    f.smallest_dot = smallest_dot;
+    if (near_edge(f)) {
+      typedef double Double2 __attribute__((vector_size(16)));
+      static_assert(terms_per_cell % 2 == 0);
+      Double2 face_sums[terms_per_cell / 2] = {};  // total, mean, second as in FaceSums
+      int face_count = 0;
+      for (std::size_t e = 0; e < n; ++e) {
+        const double* terms = terms_.data() + std::size_t{cell[e]} * terms_per_cell;
+        const bool same_face = agreements[e] >= cos_face_;
+        const Double2 take = {same_face ? 1.0 : 0.0, same_face ? 1.0 : 0.0};
+        for (std::size_t t = 0; t < terms_per_cell / 2; ++t) {
+          Double2 v;
+          std::memcpy(&v, terms + 2 * t, sizeof v);
+          face_sums[t] += take * v;  // adding ±0 leaves a sum as it is
+        }
+        face_count += same_face;
+      }
+      double sums[terms_per_cell];
+      std::memcpy(sums, face_sums, sizeof sums);
+      f.total = sums[0];
+      for (int a = 0; a < 3; ++a) f.mean[a] = sums[1 + a];
+      for (int k = 0; k < 6; ++k) f.second[k] = sums[4 + k];
+      f.count = face_count;
+    }
+    *face = f;
+  }
+  const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+  return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;
+}
+
+#if defined(__x86_64__) || defined(__i386__)
+#define VOXNORM_POPCOUNT_TARGET __attribute__((target("popcnt")))
+#else
+#define VOXNORM_POPCOUNT_TARGET
+#endif
+
+// The same code twice: counting bits (first_in, about 45 times a voxel) is one instruction with
+// POPCNT and about 12 without (measured: smoothing of ta_omcv 8 % faster with it).
+VOXNORM_POPCOUNT_TARGET Vec3 FeatureSmoothing::smooth_popcount(const ShellRows& rows,
+                                                               const std::vector<Vec3>& normals,
+                                                               std::size_t i, double share,
+                                                               FaceSums* face) const {
+  return face ? smooth_gathered<true, true>(rows, normals, i, share, face)
+              : smooth_gathered<false, true>(rows, normals, i, share, nullptr);
+}
+
+Vec3 FeatureSmoothing::smooth_baseline(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+                                       double share, FaceSums* face) const {
+  return face ? smooth_gathered<true, false>(rows, normals, i, share, face)
+              : smooth_gathered<false, false>(rows, normals, i, share, nullptr);
+}
+
 Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
                               double disagreement, FaceSums* face) const {
-  // Where every scale gave the same normal (a flat face, away from its edges) there is nothing
-  // to average out and the neighbours get no say; their share grows with the disagreement
-  // between the chosen scale and the finest one, in full from 1°.
-  const double share = std::min(1.0, disagreement / full_share_disagreement_);
+  if (widest_run_ <= 16 && ball_cells_ <= gather_capacity) {
+    const double share = this->share(disagreement);
+    if (face) *face = FaceSums{};
+    if (share == 0) return normals[i];
+    return popcount_ ? smooth_popcount(rows, normals, i, share, face)
+                     : smooth_baseline(rows, normals, i, share, face);
+  }
+  return smooth_walk(rows, normals, i, disagreement, face);
+}
+
+Vec3 FeatureSmoothing::smooth_walk(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+                                   double disagreement, FaceSums* face) const {
+  const double share = this->share(disagreement);
   const auto& p = rows.shell()[i];
   const Vec3& own = normals[i];
   if (face) *face = FaceSums{};

@@ -44,11 +44,15 @@ class ShellRows {
            static_cast<std::size_t>(surface_.ny()) * static_cast<std::size_t>(z);
   }
   std::uint64_t window_in(std::size_t r, int x0) const { return bits_.window(r, x0); }
+  // With Popcount, counted by __builtin_popcountll: for callers built for the POPCNT
+  // instruction (see FeatureSmoothing::smooth).
+  template <bool Popcount = false>
   std::size_t first_in(std::size_t r, int x0) const {
     const std::size_t bit = static_cast<std::size_t>(x0 + padding);
     const std::uint64_t below = (std::uint64_t{1} << (bit & 63)) - 1;
+    const std::uint64_t word = bits_.word(r, bit >> 6) & below;
     return begin_[r] + word_rank_[r * bits_.words() + (bit >> 6)] +
-           bit_count(bits_.word(r, bit >> 6) & below);
+           (Popcount ? static_cast<std::size_t>(__builtin_popcountll(word)) : bit_count(word));
   }
   // The set bits of a word: a few shifts and adds, where std::popcount would call libgcc on a
   // baseline x86-64 build (no POPCNT instruction).
@@ -78,7 +82,9 @@ inline constexpr double smoothing_radius = 4.0;
 
 class FeatureSmoothing {
  public:
-  FeatureSmoothing(double radius, double angle_sigma_deg);
+  // `use_popcount` false: count bits without the POPCNT instruction even where the processor has
+  // it (the tests cover both ways).
+  FeatureSmoothing(double radius, double angle_sigma_deg, bool use_popcount = true);
   // FaceSums is written per voxel on the caller's stack: on cache lines of its own, so that the
   // writes do not evict what other threads read (false sharing).
   // The shell voxels of the voxel's own face around it (see refit_to_face), gathered by smooth()
@@ -94,19 +100,56 @@ class FeatureSmoothing {
   // The smoothed normal of shell voxel i, from the normals of every shell voxel; `disagreement`
   // (1 − cos) is between its estimates at the chosen and the finest scale. With `face`, also
   // the sums refit_to_face needs.
+  // The face sums are gathered only where near_edge() holds (elsewhere total and count are 0).
   Vec3 smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double disagreement,
               FaceSums* face = nullptr) const;
+  // The same by walking the ball row by row and voxel by voxel, face sums always gathered: what
+  // smooth() does for balls wider than its buffers, and its reference in the tests.
+  Vec3 smooth_walk(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+                   double disagreement, FaceSums* face = nullptr) const;
   // Whether smooth() found an edge next to the voxel (its FaceSums are then gathered).
   bool near_edge(const FaceSums& face) const;
 
  private:
   double angular(double one_minus_cos) const;
+  // The neighbours' say: where every scale gave the same normal (a flat face, away from its
+  // edges) there is nothing to average out and they get none; it grows with the disagreement
+  // between the chosen scale and the finest one, in full from 1°.
+  double share(double disagreement) const { return std::min(1.0, disagreement / full_share_disagreement_); }
   static constexpr int angular_steps = 64, angular_range = 20;
   template <typename Visit>
   void for_neighbours(const ShellRows& rows, const std::array<int, 3>& p, Visit visit) const;
+  // The shell voxels of the ball around p as (index, cell) pairs in for_neighbours' order,
+  // without a branch per row or per voxel (rows of at most 8 cells, or 16 with Wide); their
+  // count. Needs room for ball_cells_ + 16 entries.
+  // Inlined into their callers, so that smooth_popcount's instantiations use its instruction set.
+  template <bool Wide, bool Popcount>
+  [[gnu::always_inline]] inline std::size_t gather_neighbours(const ShellRows& rows,
+                                                              const std::array<int, 3>& p,
+                                                              std::uint32_t* index,
+                                                              std::uint32_t* cell) const;
+  template <bool Face, bool Popcount>
+  [[gnu::always_inline]] inline Vec3 smooth_gathered(const ShellRows& rows, const std::vector<Vec3>& normals,
+                                                     std::size_t i, double share, FaceSums* face) const;
+  // smooth_gathered on processors with POPCNT (x86-64: not in the baseline; elsewhere always).
+  Vec3 smooth_popcount(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double share,
+                       FaceSums* face) const;
+  Vec3 smooth_baseline(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double share,
+                       FaceSums* face) const;
   double radius_, angular_inverse_, full_share_disagreement_, cos_face_, cos_edge_;
-  std::vector<int> half_width_;          // by row offset (dz, dy)
-  std::vector<std::uint64_t> row_mask_;  // by row offset: the 2·half + 1 bits of the row's run
+  bool popcount_;  // POPCNT is there and may be used
+  // The row offsets that meet the ball, in order (dz, then dy): for gather_neighbours.
+  struct BallRow {
+    int dy, dz, half;
+    std::uint32_t first;  // row_first_
+    std::uint64_t mask;   // row_mask_
+  };
+  std::vector<BallRow> ball_rows_;
+  int widest_run_ = 0;  // cells in the widest row of the ball
+  std::size_t ball_cells_ = 0;
+  static constexpr std::size_t gather_capacity = 512;  // gather_neighbours' buffers (ball ≤ 496 cells)
+  std::vector<int> half_width_;                        // by row offset (dz, dy)
+  std::vector<std::uint64_t> row_mask_;                // by row offset: the 2·half + 1 bits of the row's run
   // Per cell of the ball, row by row (row_first_: a row offset's first cell, dx = −half), the
   // spatial weight v and what a face neighbour there adds to FaceSums: v, v·d, v·dᵢ·dⱼ.
   static constexpr std::size_t terms_per_cell = 10;
@@ -141,7 +184,7 @@ inline double FeatureSmoothing::angular(double one_minus_cos) const {
   // error below 1e−5); beyond t = 20 the weight is below 2e−9 and taken as 0.
   const double t = std::max(0.0, one_minus_cos * angular_inverse_) * angular_steps;
   if (t >= angular_steps * angular_range) return 0;
-  const auto k = static_cast<std::size_t>(t);
+  const auto k = static_cast<int>(t);  // t < 1280: int converts in one instruction (size_t needs a test)
   const double f = t - double(k);
   return angular_table_[k] + f * (angular_table_[k + 1] - angular_table_[k]);
 }

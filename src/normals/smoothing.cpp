@@ -13,6 +13,10 @@
 #include <cstring>
 #include <type_traits>
 
+#if (defined(__x86_64__) || defined(__i386__)) && __has_include(<sys/platform/x86.h>)
+#include <sys/platform/x86.h>
+#endif
+
 #include "common/parallel.hpp"
 #include "estimators.hpp"
 
@@ -43,7 +47,11 @@ std::ptrdiff_t ShellRows::find(int x, int y, int z) const {
 
 FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg, bool use_popcount)
     : radius_(std::min(radius, (ShellRows::window_cells - 1) / 2.0)) {  // a row's run fits one window
-#if defined(__x86_64__) || defined(__i386__)
+#if (defined(__x86_64__) || defined(__i386__)) && __has_include(<sys/platform/x86.h>)
+  // glibc's record of the processor (2.33 on), made at start-up anyway: libgcc's
+  // __builtin_cpu_supports would run cpuid again, which a virtual machine traps.
+  popcount_ = use_popcount && CPU_FEATURE_ACTIVE(POPCNT);
+#elif defined(__x86_64__) || defined(__i386__)
   popcount_ = use_popcount && __builtin_cpu_supports("popcnt");
 #else
   popcount_ = use_popcount;

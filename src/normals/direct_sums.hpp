@@ -202,29 +202,52 @@ class DirectSums {
     }
   }
 
-  // Folds plane dz into the moments of every scale.
+  // The moments of every scale while they are summed: in lanes like the planes' partial sums
+  // (mass, first[3], second[6]).
+  template <std::size_t N, typename V, std::size_t W>
+  struct Folded {
+    V m[10][Lanes<N, V, W>::NV];
+  };
+
+  // Folds plane dz into the moments of every scale, all lanes at once. The weights w, w·dz,
+  // w·dz² are those of the rows (row_weights_); a lane past its scale's reach has w = 0 and adds
+  // zeros, which leave a sum as it is: each lane's numbers are a scalar fold's.
   template <std::size_t N, typename V, std::size_t W, bool Second>
   [[gnu::always_inline]] inline void fold_plane(int dz, const typename Lanes<N, V, W>::Plane& plane,
-                                                LocalMoments* out) const {
-    const int reach = reach_max_;
+                                                Folded<N, V, W>& f) const {
+    using Ln = Lanes<N, V, W>;
+    constexpr std::size_t L = Ln::L, NV = Ln::NV;
+    const double* rw = row_weights_.data() + static_cast<std::size_t>(dz + reach_max_) * (3 * L);
+    const auto& p = plane.partial;
+    for (std::size_t v = 0; v < NV; ++v) {
+      V w, wd, wdd;
+      std::memcpy(&w, rw + v * W, sizeof w);
+      std::memcpy(&wd, rw + L + v * W, sizeof wd);
+      std::memcpy(&wdd, rw + 2 * L + v * W, sizeof wdd);
+      f.m[0][v] += w * p[0][v];
+      f.m[1][v] += w * p[1][v], f.m[2][v] += w * p[3][v], f.m[3][v] += wd * p[0][v];
+      if constexpr (!Second) continue;
+      f.m[4][v] += w * p[2][v], f.m[5][v] += w * p[5][v], f.m[6][v] += wdd * p[0][v];
+      f.m[7][v] += w * p[4][v], f.m[8][v] += wd * p[1][v], f.m[9][v] += wd * p[3][v];
+    }
+  }
+
+  // The folded lanes into the moments of each scale.
+  template <std::size_t N, typename V, std::size_t W>
+  static void unfold(const Folded<N, V, W>& f, LocalMoments* out) {
     for (std::size_t k = 0; k < N; ++k) {
-      const double w = weight_[k][static_cast<std::size_t>(dz + reach)];
-      if (w == 0) continue;
-      double p[6];
-      for (std::size_t j = 0; j < 6; ++j) {
+      double m[10];
+      for (std::size_t j = 0; j < 10; ++j) {
         if constexpr (W == 1) {
-          p[j] = plane.partial[j][k];
+          m[j] = f.m[j][k];
         } else {
-          p[j] = plane.partial[j][k / W][k % W];
+          m[j] = f.m[j][k / W][k % W];
         }
       }
-      const double wd = w * dz, wdd = wd * dz;
-      LocalMoments& m = out[k];
-      m.mass += w * p[0];
-      m.first[0] += w * p[1], m.first[1] += w * p[3], m.first[2] += wd * p[0];
-      if constexpr (!Second) continue;
-      m.second[0] += w * p[2], m.second[1] += w * p[5], m.second[2] += wdd * p[0];
-      m.second[3] += w * p[4], m.second[4] += wd * p[1], m.second[5] += wd * p[3];
+      LocalMoments& o = out[k];
+      o.mass = m[0];
+      o.first = {m[1], m[2], m[3]};
+      for (std::size_t j = 0; j < 6; ++j) o.second[j] = m[4 + j];
     }
   }
 
@@ -236,12 +259,13 @@ class DirectSums {
   template <std::size_t N, typename V, std::size_t W, std::size_t T, bool Second = true>
   [[gnu::always_inline]] inline void sum_scales(int x, int y, int z, LocalMoments* out) const {
     const int reach = reach_max_;
-    for (std::size_t k = 0; k < N; ++k) out[k] = LocalMoments{};
+    Folded<N, V, W> f{};
     typename Lanes<N, V, W>::Plane plane;
     for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz) {
       plane_sums<N, V, W, T, Second>(x, y, z + dz, plane);
-      fold_plane<N, V, W, Second>(dz, plane, out);
+      fold_plane<N, V, W, Second>(dz, plane, f);
     }
+    unfold(f, out);
   }
 
   // sum_scales for the voxels (x, y, zs[i]) of one column (zs ascending): each plane of the
@@ -263,10 +287,10 @@ class DirectSums {
     }
     for (std::size_t i = 0; i < zs.size(); ++i) {
       const int z = zs[i];
-      LocalMoments* o = out + i * N;
-      for (std::size_t k = 0; k < N; ++k) o[k] = LocalMoments{};
+      Folded<N, V, W> f{};
       for (int dz = std::max(-reach, -z); dz <= std::min(reach, surface_.nz() - 1 - z); ++dz)
-        fold_plane<N, V, W, true>(dz, planes[static_cast<std::size_t>(z + dz - z0)], o);
+        fold_plane<N, V, W, true>(dz, planes[static_cast<std::size_t>(z + dz - z0)], f);
+      unfold(f, out + i * N);
     }
   }
 

@@ -5,6 +5,7 @@ add_library(voxnorm STATIC
   formats/model.cpp
   io/files.cpp
   io/model_file.cpp
+  common/cpu.cpp
   palette/normal_table.cpp
   palette/normal_entries.hpp
   palette/cell_index.hpp
@@ -18,6 +19,7 @@ add_library(voxnorm STATIC
   normals/covariance.cpp
   normals/pca.cpp
   normals/default.cpp
+  normals/direct_sums_avx.cpp
   normals/smoothing.cpp
   evaluation/evaluation.cpp
   evaluation/mesh.cpp

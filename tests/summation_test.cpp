@@ -2,7 +2,9 @@
 // per voxel over the neighbourhood, by pre-smoothed rows, and for the whole grid with running
 // sums (cost independent of the radius).
 #include <cmath>
+#include <cstdio>
 
+#include "normals/direct_sums.hpp"
 #include "normals/estimators.hpp"
 #include "normals/occupancy_bits.hpp"
 #include "test_support.hpp"
@@ -102,6 +104,59 @@ TEST(Summation, ColumnBatchesEqualOneVoxelAtATime) {
       ASSERT_EQ(batched[i], alone) << p[0] << " " << p[1] << " " << p[2] << " r " << radius;
       ASSERT_EQ(batched_disagreement[i], disagreement) << p[0] << " " << p[1] << " " << p[2];
       ++checked;
+    }
+    EXPECT_GT(checked, 500u);
+  }
+}
+
+// The three-scale column sums run with AVX's four-double vectors where the processor has it
+// and with two-double vectors elsewhere: both must give sum()'s numbers exactly.
+TEST(Summation, ColumnSumsWithAndWithoutAvxEqualOneVoxelAtATime) {
+  const VoxelGrid grid = digitize(
+      [](const Vec3& p) {
+        return std::min(std::hypot(p[0] - 9.3, p[1] - 8.1, p[2] - 9.6) - 7.2, std::abs(p[2] - 3.0) - 1.5);
+      },
+      19, 19, 19, [](int, int, int) { return std::uint8_t{1}; });
+  const Surface surface(grid, ShellPolicy::shell26);
+  const detail::OccupancyBits bits(surface, 1);
+  for (const int widest : {5, 9}) {  // rows of 11 and 19 cells: two and three tables a row
+    std::vector<double> weights[3];
+    std::array<detail::DirectSums::Scale, 3> scales;
+    for (int k = 0; k < 3; ++k) {
+      const int reach = widest - 2 + k;  // finest first, the last the widest
+      const double sigma = reach / 2.5;
+      for (int d = -reach; d <= reach; ++d) weights[k].push_back(std::exp(-d * d / (2 * sigma * sigma)));
+      scales[static_cast<std::size_t>(k)] = {reach, &weights[k]};
+    }
+    detail::DirectSums sums(bits, surface, scales);
+    ASSERT_TRUE(sums.usable());
+    std::size_t checked = 0;
+    for (const bool avx : {true, false}) {
+      if (avx && !detail::DirectSums::avx_available()) {
+        std::printf("(this processor has no AVX: only the two-double path is checked)\n");
+        continue;
+      }
+      sums.use_avx(avx);
+      for (int y = 0; y < surface.ny(); ++y)
+        for (int x = 0; x < surface.nx(); ++x) {
+          std::vector<int> zs;
+          for (int z = 0; z < surface.nz(); ++z)
+            if (surface.in_shell(x, y, z)) zs.push_back(z);
+          if (zs.empty()) continue;
+          std::vector<detail::LocalMoments> column(zs.size() * 3);
+          sums.sum_column(x, y, zs, column.data());
+          for (std::size_t i = 0; i < zs.size(); ++i) {
+            std::array<detail::LocalMoments, 3> alone;
+            sums.sum(x, y, zs[i], alone);
+            for (std::size_t k = 0; k < 3; ++k) {
+              const detail::LocalMoments& a = column[i * 3 + k];
+              ASSERT_EQ(a.mass, alone[k].mass) << x << " " << y << " " << zs[i] << " avx " << avx;
+              ASSERT_EQ(a.first, alone[k].first);
+              ASSERT_EQ(a.second, alone[k].second);
+            }
+            ++checked;
+          }
+        }
     }
     EXPECT_GT(checked, 500u);
   }

@@ -126,10 +126,16 @@ class DirectSums {
         return tables_ == 2 ? column<2, Double2, 2, 2>(x, y, zs, out)
                             : column<2, Double2, 2, 0>(x, y, zs, out);
       default:
+        if (avx_) return tables_ == 2 ? column_avx<2>(x, y, zs, out) : column_avx<0>(x, y, zs, out);
         return tables_ == 2 ? column<3, Double2, 2, 2>(x, y, zs, out)
                             : column<3, Double2, 2, 0>(x, y, zs, out);
     }
   }
+  // Whether the processor runs AVX (x86-64; glibc's record of it) and the three-scale column
+  // sums take its four-double vectors (direct_sums_avx.cpp).
+  static bool avx_available();
+  // Whether sum_column uses that path (by default where available; the tests turn it off).
+  void use_avx(bool on) { avx_ = on && avx_available(); }
 
  private:
   void sum(int x, int y, int z, LocalMoments* out) const {
@@ -146,6 +152,18 @@ class DirectSums {
   // Two doubles (a GCC and Clang vector extension; SSE2 registers on x86-64): the scales'
   // lanes side by side, two at a time.
   typedef double Double2 __attribute__((vector_size(16)));
+  // sum_column_scales<3, Double2, 2, T> with the three scales' four lanes in one AVX vector
+  // (direct_sums_avx.cpp): the same operations in the same order, without fused multiply-adds,
+  // so the same numbers.
+#if defined(__x86_64__) || defined(__i386__)
+#define VOXNORM_AVX_TARGET __attribute__((target("avx")))
+#else
+#define VOXNORM_AVX_TARGET
+#endif
+  template <std::size_t T>
+  VOXNORM_AVX_TARGET void column_avx(int x, int y, std::span<const int> zs, LocalMoments* out) const;
+  template <std::size_t T>
+  VOXNORM_AVX_TARGET void plane_avx(int x, int y, int pz, double* partial) const;
 
   // N scales side by side in L lanes, NV vectors of type V (W doubles each, or plain doubles for
   // W = 1).
@@ -272,8 +290,9 @@ class DirectSums {
   // column is summed once and folded into every voxel within reach of it, in the same order as
   // sum_scales would (the same numbers). `planes`: working memory.
   template <std::size_t N, typename V, std::size_t W, std::size_t T>
-  void sum_column_scales(int x, int y, std::span<const int> zs, LocalMoments* out,
-                         std::vector<typename Lanes<N, V, W>::Plane>& planes) const {
+  [[gnu::always_inline]] inline void sum_column_scales(
+      int x, int y, std::span<const int> zs, LocalMoments* out,
+      std::vector<typename Lanes<N, V, W>::Plane>& planes) const {
     if (zs.empty()) return;
     const int reach = reach_max_;
     const int z0 = std::max(0, zs.front() - reach), z1 = std::min(surface_.nz() - 1, zs.back() + reach);
@@ -320,6 +339,7 @@ class DirectSums {
   int reach_[max_scales] = {};
   int reach_max_ = 0;
   bool usable_ = false;
+  bool avx_ = avx_available();
   std::vector<double> weight_[max_scales];  // b_k(d) for d in [−reach_max, reach_max], 0 past its reach
   std::size_t lanes_ = 0;                   // scales side by side, padded (see the constructor)
   std::size_t tables_ = 0;                  // per 8 cells of a row

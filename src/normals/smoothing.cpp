@@ -13,10 +13,7 @@
 #include <cstring>
 #include <type_traits>
 
-#if (defined(__x86_64__) || defined(__i386__)) && __has_include(<sys/platform/x86.h>)
-#include <sys/platform/x86.h>
-#endif
-
+#include "common/cpu.hpp"
 #include "common/parallel.hpp"
 #include "estimators.hpp"
 
@@ -47,15 +44,7 @@ std::ptrdiff_t ShellRows::find(int x, int y, int z) const {
 
 FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg, bool use_popcount)
     : radius_(std::min(radius, (ShellRows::window_cells - 1) / 2.0)) {  // a row's run fits one window
-#if (defined(__x86_64__) || defined(__i386__)) && __has_include(<sys/platform/x86.h>)
-  // glibc's record of the processor (2.33 on), made at start-up anyway: libgcc's
-  // __builtin_cpu_supports would run cpuid again, which a virtual machine traps.
-  popcount_ = use_popcount && CPU_FEATURE_ACTIVE(POPCNT);
-#elif defined(__x86_64__) || defined(__i386__)
-  popcount_ = use_popcount && __builtin_cpu_supports("popcnt");
-#else
-  popcount_ = use_popcount;
-#endif
+  popcount_ = use_popcount && cpu_features().popcount;
   radius = radius_;
   const double sigma = radius / 2;
   const double spatial_inverse = 1 / (2 * sigma * sigma);

@@ -21,6 +21,8 @@ add_library(voxnorm STATIC
   normals/default.cpp
   normals/direct_sums_avx.cpp
   normals/smoothing.cpp
+  normals/smoothing_avx.cpp
+  normals/smoothing_gather.hpp
   evaluation/evaluation.cpp
   evaluation/mesh.cpp
   render/render.cpp

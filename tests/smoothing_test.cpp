@@ -94,8 +94,9 @@ TEST(FeatureSmoothing, LeavesAVoxelAloneWhenItsScalesAgreed) {
 }
 
 // smooth() gathers the ball's shell voxels into a buffer first and weighs them without
-// branches (and counts bits with POPCNT where the processor has it); smooth_walk() visits them
-// one by one. Both must give the same normal and, next to an edge, the same face sums.
+// branches (counting bits with POPCNT, and four neighbours at a time with AVX, where the
+// processor has them); smooth_walk() visits them one by one. Every way must give the same
+// normal and, next to an edge, the same face sums (to rounding).
 TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> unit(0, 1);
@@ -116,8 +117,9 @@ TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
     const std::vector<Vec3> normals =
         estimate_normals(surface, surface.shell(), {.method = NormalMethod::gaussian});
     for (const double radius : {3.54, 1.7, 4.0, 7.0}) {  // rows of up to 7, 3, 9 and 15 cells
-      for (const bool popcount : {true, false}) {
-        const detail::FeatureSmoothing smoothing(radius, detail::feature_angle_deg, popcount);
+      using Extensions = detail::FeatureSmoothing::Extensions;
+      for (const Extensions extensions : {Extensions::avx, Extensions::popcount, Extensions::none}) {
+        const detail::FeatureSmoothing smoothing(radius, detail::feature_angle_deg, extensions);
         for (std::size_t i = 0; i < normals.size(); ++i) {
           const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;  // shares 0 to 1
           detail::FeatureSmoothing::FaceSums a, b;

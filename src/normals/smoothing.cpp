@@ -16,6 +16,7 @@
 #include "common/cpu.hpp"
 #include "common/parallel.hpp"
 #include "estimators.hpp"
+#include "smoothing_gather.hpp"
 
 namespace voxnorm::detail {
 
@@ -42,9 +43,10 @@ std::ptrdiff_t ShellRows::find(int x, int y, int z) const {
   return window(x, y, z) & 1 ? static_cast<std::ptrdiff_t>(first_at(x, y, z)) : -1;
 }
 
-FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg, bool use_popcount)
+FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg, Extensions extensions)
     : radius_(std::min(radius, (ShellRows::window_cells - 1) / 2.0)) {  // a row's run fits one window
-  popcount_ = use_popcount && cpu_features().popcount;
+  popcount_ = extensions != Extensions::none && cpu_features().popcount;
+  avx_ = extensions == Extensions::avx && cpu_features().avx && cpu_features().popcount;
   radius = radius_;
   const double sigma = radius / 2;
   const double spatial_inverse = 1 / (2 * sigma * sigma);
@@ -81,6 +83,7 @@ FeatureSmoothing::FeatureSmoothing(double radius, double angle_sigma_deg, bool u
       widest_run_ = std::max(widest_run_, 2 * half_width_[o] + 1);
     }
   ball_cells_ = terms_.size() / terms_per_cell;
+  terms_.insert(terms_.end(), 2, 0.0);
   for (int k = 0; k <= angular_steps * angular_range + 1; ++k)
     angular_table_.push_back(std::exp(-double(k) / angular_steps));
 }
@@ -104,60 +107,6 @@ void FeatureSmoothing::for_neighbours(const ShellRows& rows, const std::array<in
         visit(j, first + static_cast<std::size_t>(std::countr_zero(run)));
     }
   }
-}
-
-namespace {
-
-// For each byte: the positions of its set bits from the lowest (the rest 0), and their count.
-struct ByteBits {
-  std::array<std::uint32_t, 8> positions;
-  std::uint32_t count;
-};
-constexpr std::array<ByteBits, 256> byte_bits = [] {
-  std::array<ByteBits, 256> table{};
-  for (unsigned v = 0; v < 256; ++v)
-    for (unsigned b = 0; b < 8; ++b)
-      if (v >> b & 1) table[v].positions[table[v].count++] = b;
-  return table;
-}();
-
-}  // namespace
-
-template <bool Wide, bool Popcount>
-std::size_t FeatureSmoothing::gather_neighbours(const ShellRows& rows, const std::array<int, 3>& p,
-                                                std::uint32_t* index, std::uint32_t* cell) const {
-  // A row's shell voxels within ±half of p.x are one window's bits, and their indices are
-  // consecutive from first_in(); each byte of bits becomes up to 8 entries written at once, of
-  // which the count of its set bits are kept (the next row's overwrite the rest).
-  std::size_t n = 0;
-  const unsigned ny = static_cast<unsigned>(rows.ny()), nz = static_cast<unsigned>(rows.nz());
-  for (const BallRow& b : ball_rows_) {
-    const int y = p[1] + b.dy, z = p[2] + b.dz;
-    if (static_cast<unsigned>(y) >= ny || static_cast<unsigned>(z) >= nz) continue;
-    const std::size_t r = rows.row(y, z);
-    const int x0 = p[0] - b.half;
-    const std::uint64_t run = rows.window_in(r, x0) & b.mask;
-    const auto j0 = static_cast<std::uint32_t>(rows.first_in<Popcount>(r, x0));
-    auto expand = [&](unsigned byte, std::uint32_t j, std::uint32_t c) {
-      // Four lanes a vector (GCC/Clang vector extensions): 8 entries in four adds and stores.
-      typedef std::uint32_t U32x4 __attribute__((vector_size(16)));
-      const ByteBits& bits = byte_bits[byte];
-      U32x4 low, high;
-      std::memcpy(&low, bits.positions.data(), sizeof low);
-      std::memcpy(&high, bits.positions.data() + 4, sizeof high);
-      const U32x4 base = {c, c, c, c}, first = {j, j + 1, j + 2, j + 3}, next = first + 4;
-      low += base, high += base;
-      std::memcpy(cell + n, &low, sizeof low);
-      std::memcpy(cell + n + 4, &high, sizeof high);
-      std::memcpy(index + n, &first, sizeof first);
-      std::memcpy(index + n + 4, &next, sizeof next);
-      n += bits.count;
-      return bits.count;
-    };
-    const std::uint32_t low = expand(static_cast<unsigned>(run & 0xff), j0, b.first);
-    if constexpr (Wide) expand(static_cast<unsigned>(run >> 8 & 0xff), j0 + low, b.first + 8);
-  }
-  return n;
 }
 
 template <bool Face, bool Popcount>
@@ -247,6 +196,7 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
     const double share = this->share(disagreement);
     if (face) *face = FaceSums{};
     if (share == 0) return normals[i];
+    if (avx_) return smooth_avx(rows, normals, i, share, face);
     return popcount_ ? smooth_popcount(rows, normals, i, share, face)
                      : smooth_baseline(rows, normals, i, share, face);
   }

@@ -82,9 +82,10 @@ inline constexpr double smoothing_radius = 4.0;
 
 class FeatureSmoothing {
  public:
-  // `use_popcount` false: count bits without the POPCNT instruction even where the processor has
-  // it (the tests cover both ways).
-  FeatureSmoothing(double radius, double angle_sigma_deg, bool use_popcount = true);
+  // The most smooth() may use of what the processor has beyond the baseline (the tests cover
+  // every way): nothing, POPCNT, or AVX (with POPCNT).
+  enum class Extensions { none, popcount, avx };
+  FeatureSmoothing(double radius, double angle_sigma_deg, Extensions extensions = Extensions::avx);
   // FaceSums is written per voxel on the caller's stack: on cache lines of its own, so that the
   // writes do not evict what other threads read (false sharing).
   // The shell voxels of the voxel's own face around it (see refit_to_face), gathered by smooth()
@@ -136,8 +137,16 @@ class FeatureSmoothing {
                        FaceSums* face) const;
   Vec3 smooth_baseline(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double share,
                        FaceSums* face) const;
+  // The same with four neighbours at a time in AVX vectors (smoothing_avx.cpp).
+#if defined(__x86_64__) || defined(__i386__)
+#define VOXNORM_SMOOTHING_AVX_TARGET __attribute__((target("avx,popcnt")))
+#else
+#define VOXNORM_SMOOTHING_AVX_TARGET
+#endif
+  VOXNORM_SMOOTHING_AVX_TARGET Vec3 smooth_avx(const ShellRows& rows, const std::vector<Vec3>& normals,
+                                               std::size_t i, double share, FaceSums* face) const;
   double radius_, angular_inverse_, full_share_disagreement_, cos_face_, cos_edge_;
-  bool popcount_;  // POPCNT is there and may be used
+  bool popcount_, avx_;  // POPCNT and AVX are there and may be used
   // The row offsets that meet the ball, in order (dz, then dy): for gather_neighbours.
   struct BallRow {
     int dy, dz, half;
@@ -154,7 +163,7 @@ class FeatureSmoothing {
   // spatial weight v and what a face neighbour there adds to FaceSums: v, v·d, v·dᵢ·dⱼ.
   static constexpr std::size_t terms_per_cell = 10;
   std::vector<std::size_t> row_first_;
-  std::vector<double> terms_;
+  std::vector<double> terms_;          // and two zeros after the last cell (12 from any cell can be read)
   std::size_t centre_ = 0;             // the cell d = 0
   std::vector<double> angular_table_;  // exp(−k / angular_steps)
 };

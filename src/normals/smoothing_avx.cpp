@@ -1,0 +1,133 @@
+// FeatureSmoothing::smooth_gathered with four neighbours at a time in AVX vectors, for processors
+// that have AVX (chosen at run time; the library is built for the x86-64 baseline). Only this
+// function is built for AVX, with intrinsics. The weights are those of the scalar loop, lane by
+// lane (the same operations in the same order); the weighted sum adds its four lanes at the
+// end, so it differs from the scalar sum by rounding (TheGatheredBallEqualsTheWalk bounds it).
+// The face sums keep the scalar order: their lanes are terms, not neighbours.
+#include <algorithm>
+#include <cmath>
+
+#include "smoothing.hpp"
+#include "smoothing_gather.hpp"
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+
+namespace voxnorm::detail {
+
+#if defined(__x86_64__) || defined(__i386__)
+
+VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& rows,
+                                                               const std::vector<Vec3>& normals,
+                                                               std::size_t i, double share,
+                                                               FaceSums* face) const {
+  std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
+  alignas(32) double agreements[gather_capacity + 16];
+  const auto& p = rows.shell()[i];
+  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, true>(rows, p, index, cell)
+                                        : gather_neighbours<false, true>(rows, p, index, cell);
+  // Up to three entries past the last: the voxel itself, weight 0.
+  for (std::size_t e = n; e < n + 3; ++e) index[e] = static_cast<std::uint32_t>(i), cell[e] = 0;
+  const Vec3& own = normals[i];
+  const Vec3* const all = normals.data();
+  const double* const terms = terms_.data();
+  const double* const table = angular_table_.data();
+  const __m256d ox = _mm256_set1_pd(own[0]), oy = _mm256_set1_pd(own[1]), oz = _mm256_set1_pd(own[2]);
+  const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd(), low = _mm256_set1_pd(-0.5);
+  const __m256d inverse = _mm256_set1_pd(angular_inverse_), steps = _mm256_set1_pd(angular_steps);
+  const __m256d limit = _mm256_set1_pd(angular_steps * angular_range);
+  __m256d sx = zero, sy = zero, sz = zero, smallest = one;
+  for (std::size_t e = 0; e < n; e += 4) {
+    const Vec3& a = all[index[e]];
+    const Vec3& b = all[index[e + 1]];
+    const Vec3& c = all[index[e + 2]];
+    const Vec3& d = all[index[e + 3]];
+    const __m256d x = _mm256_set_pd(d[0], c[0], b[0], a[0]);
+    const __m256d y = _mm256_set_pd(d[1], c[1], b[1], a[1]);
+    const __m256d z = _mm256_set_pd(d[2], c[2], b[2], a[2]);
+    const __m256d agreement =
+        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ox, x), _mm256_mul_pd(oy, y)), _mm256_mul_pd(oz, z));
+    _mm256_store_pd(agreements + e, agreement);
+    // Lanes past n hold the voxel itself (agreement about 1): they change no minimum.
+    smallest =
+        _mm256_min_pd(smallest, _mm256_blendv_pd(one, agreement, _mm256_cmp_pd(agreement, low, _CMP_GT_OQ)));
+    // angular(): t = max(0, (1 − a)·inverse)·steps, 0 from the limit on, else the table.
+    const __m256d t =
+        _mm256_mul_pd(_mm256_max_pd(zero, _mm256_mul_pd(_mm256_sub_pd(one, agreement), inverse)), steps);
+    const __m256d beyond = _mm256_cmp_pd(t, limit, _CMP_GE_OQ);
+    const __m128i k = _mm256_cvttpd_epi32(_mm256_min_pd(t, limit));  // ≤ 1280: table has 1282 entries
+    const __m256d f = _mm256_sub_pd(t, _mm256_cvtepi32_pd(k));
+    alignas(16) int ks[4];
+    _mm_store_si128(reinterpret_cast<__m128i*>(ks), k);
+    const __m256d t0 = _mm256_set_pd(table[ks[3]], table[ks[2]], table[ks[1]], table[ks[0]]);
+    const __m256d t1 = _mm256_set_pd(table[ks[3] + 1], table[ks[2] + 1], table[ks[1] + 1], table[ks[0] + 1]);
+    const __m256d angular =
+        _mm256_andnot_pd(beyond, _mm256_add_pd(t0, _mm256_mul_pd(f, _mm256_sub_pd(t1, t0))));
+    const __m256d v = _mm256_set_pd(
+        terms[std::size_t{cell[e + 3]} * terms_per_cell], terms[std::size_t{cell[e + 2]} * terms_per_cell],
+        terms[std::size_t{cell[e + 1]} * terms_per_cell], terms[std::size_t{cell[e]} * terms_per_cell]);
+    __m256d w = _mm256_mul_pd(v, angular);
+    if (e + 4 > n) {  // the last group: lanes past n weigh 0
+      const __m256d lane = _mm256_set_pd(3, 2, 1, 0);
+      w = _mm256_and_pd(w, _mm256_cmp_pd(lane, _mm256_set1_pd(static_cast<double>(n - e)), _CMP_LT_OQ));
+    }
+    sx = _mm256_add_pd(sx, _mm256_mul_pd(w, x));
+    sy = _mm256_add_pd(sy, _mm256_mul_pd(w, y));
+    sz = _mm256_add_pd(sz, _mm256_mul_pd(w, z));
+  }
+  alignas(32) double lanes[4][4];
+  _mm256_store_pd(lanes[0], sx);
+  _mm256_store_pd(lanes[1], sy);
+  _mm256_store_pd(lanes[2], sz);
+  _mm256_store_pd(lanes[3], smallest);
+  Vec3 sum;
+  for (int a = 0; a < 3; ++a) sum[a] = (lanes[a][0] + lanes[a][1]) + (lanes[a][2] + lanes[a][3]);
+  const double smallest_dot =
+      std::min(std::min(lanes[3][0], lanes[3][1]), std::min(lanes[3][2], lanes[3][3]));
+  const double self =
+      terms[centre_ * terms_per_cell] * angular(1 - (own[0] * own[0] + own[1] * own[1] + own[2] * own[2]));
+  for (int a = 0; a < 3; ++a) sum[a] = share * sum[a] + (1 - share) * self * own[a];
+  if (face) {
+    FaceSums f;
+    f.smallest_dot = smallest_dot;
+    if (near_edge(f)) {
+      // The ten terms of a cell in three vectors (the last two lanes read the next cell's first
+      // terms, or the padding, and are dropped).
+      __m256d f0 = zero, f1 = zero, f2 = zero;
+      int face_count = 0;
+      const double cos_face = cos_face_;
+      for (std::size_t e = 0; e < n; ++e) {
+        const double* cell_terms = terms + std::size_t{cell[e]} * terms_per_cell;
+        const bool same_face = agreements[e] >= cos_face;
+        const __m256d take = _mm256_castsi256_pd(_mm256_set1_epi64x(same_face ? -1 : 0));
+        f0 = _mm256_add_pd(f0, _mm256_and_pd(take, _mm256_loadu_pd(cell_terms)));
+        f1 = _mm256_add_pd(f1, _mm256_and_pd(take, _mm256_loadu_pd(cell_terms + 4)));
+        f2 = _mm256_add_pd(f2, _mm256_and_pd(take, _mm256_loadu_pd(cell_terms + 8)));
+        face_count += same_face;
+      }
+      alignas(32) double sums[12];
+      _mm256_store_pd(sums, f0);
+      _mm256_store_pd(sums + 4, f1);
+      _mm256_store_pd(sums + 8, f2);
+      f.total = sums[0];
+      for (int a = 0; a < 3; ++a) f.mean[a] = sums[1 + a];
+      for (int k = 0; k < 6; ++k) f.second[k] = sums[4 + k];
+      f.count = face_count;
+    }
+    *face = f;
+  }
+  const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+  return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;
+}
+
+#else
+
+Vec3 FeatureSmoothing::smooth_avx(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+                                  double share, FaceSums* face) const {
+  return smooth_popcount(rows, normals, i, share, face);
+}
+
+#endif
+
+}  // namespace voxnorm::detail

@@ -1,0 +1,63 @@
+// FeatureSmoothing::gather_neighbours, for smoothing.cpp and smoothing_avx.cpp (which builds it
+// for AVX processors).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <cstring>
+
+#include "smoothing.hpp"
+
+namespace voxnorm::detail {
+
+// For each byte: the positions of its set bits from the lowest (the rest 0), and their count.
+struct ByteBits {
+  std::array<std::uint32_t, 8> positions;
+  std::uint32_t count;
+};
+inline constexpr std::array<ByteBits, 256> byte_bits = [] {
+  std::array<ByteBits, 256> table{};
+  for (unsigned v = 0; v < 256; ++v)
+    for (unsigned b = 0; b < 8; ++b)
+      if (v >> b & 1) table[v].positions[table[v].count++] = b;
+  return table;
+}();
+
+template <bool Wide, bool Popcount>
+inline std::size_t FeatureSmoothing::gather_neighbours(const ShellRows& rows, const std::array<int, 3>& p,
+                                                       std::uint32_t* index, std::uint32_t* cell) const {
+  // A row's shell voxels within ±half of p.x are one window's bits, and their indices are
+  // consecutive from first_in(); each byte of bits becomes up to 8 entries written at once, of
+  // which the count of its set bits are kept (the next row's overwrite the rest).
+  std::size_t n = 0;
+  const unsigned ny = static_cast<unsigned>(rows.ny()), nz = static_cast<unsigned>(rows.nz());
+  for (const BallRow& b : ball_rows_) {
+    const int y = p[1] + b.dy, z = p[2] + b.dz;
+    if (static_cast<unsigned>(y) >= ny || static_cast<unsigned>(z) >= nz) continue;
+    const std::size_t r = rows.row(y, z);
+    const int x0 = p[0] - b.half;
+    const std::uint64_t run = rows.window_in(r, x0) & b.mask;
+    const auto j0 = static_cast<std::uint32_t>(rows.first_in<Popcount>(r, x0));
+    auto expand = [&](unsigned byte, std::uint32_t j, std::uint32_t c) {
+      // Four lanes a vector (GCC/Clang vector extensions): 8 entries in four adds and stores.
+      typedef std::uint32_t U32x4 __attribute__((vector_size(16)));
+      const ByteBits& bits = byte_bits[byte];
+      U32x4 low, high;
+      std::memcpy(&low, bits.positions.data(), sizeof low);
+      std::memcpy(&high, bits.positions.data() + 4, sizeof high);
+      const U32x4 base = {c, c, c, c}, first = {j, j + 1, j + 2, j + 3}, next = first + 4;
+      low += base, high += base;
+      std::memcpy(cell + n, &low, sizeof low);
+      std::memcpy(cell + n + 4, &high, sizeof high);
+      std::memcpy(index + n, &first, sizeof first);
+      std::memcpy(index + n + 4, &next, sizeof next);
+      n += bits.count;
+      return bits.count;
+    };
+    const std::uint32_t low = expand(static_cast<unsigned>(run & 0xff), j0, b.first);
+    if constexpr (Wide) expand(static_cast<unsigned>(run >> 8 & 0xff), j0 + low, b.first + 8);
+  }
+  return n;
+}
+
+}  // namespace voxnorm::detail

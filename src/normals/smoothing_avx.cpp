@@ -50,8 +50,10 @@ VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& 
         _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ox, x), _mm256_mul_pd(oy, y)), _mm256_mul_pd(oz, z));
     _mm256_store_pd(agreements + e, agreement);
     // Lanes past n hold the voxel itself (agreement about 1): they change no minimum.
-    smallest =
-        _mm256_min_pd(smallest, _mm256_blendv_pd(one, agreement, _mm256_cmp_pd(agreement, low, _CMP_GT_OQ)));
+    // (As and/or: GCC turns a blend with a constant into a branch per lane.)
+    const __m256d counts = _mm256_cmp_pd(agreement, low, _CMP_GT_OQ);
+    smallest = _mm256_min_pd(smallest,
+                             _mm256_or_pd(_mm256_and_pd(counts, agreement), _mm256_andnot_pd(counts, one)));
     // angular(): t = max(0, (1 − a)·inverse)·steps, 0 from the limit on, else the table.
     const __m256d t =
         _mm256_mul_pd(_mm256_max_pd(zero, _mm256_mul_pd(_mm256_sub_pd(one, agreement), inverse)), steps);

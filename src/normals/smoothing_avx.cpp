@@ -18,6 +18,33 @@ namespace voxnorm::detail {
 
 #if defined(__x86_64__) || defined(__i386__)
 
+namespace {
+
+// The face sums of the neighbours within feature_face_deg (agreements ≥ cos_face): the terms of
+// their cells, in order, into sums[0 .. 12) (the last two are not terms); their count. A function
+// of its own, so that its accumulators stay in registers.
+__attribute__((target("avx"), noinline)) int face_sums_avx(const double* terms, const std::uint32_t* cell,
+                                                           const double* agreements, std::size_t n,
+                                                           double cos_face, double* sums) {
+  __m256d f0 = _mm256_setzero_pd(), f1 = f0, f2 = f0;
+  const __m256d threshold = _mm256_set1_pd(cos_face);
+  int count = 0;
+  for (std::size_t e = 0; e < n; ++e) {
+    const double* cell_terms = terms + std::size_t{cell[e]} * 10;
+    const __m256d take = _mm256_cmp_pd(_mm256_broadcast_sd(agreements + e), threshold, _CMP_GE_OQ);
+    f0 = _mm256_add_pd(f0, _mm256_and_pd(take, _mm256_loadu_pd(cell_terms)));
+    f1 = _mm256_add_pd(f1, _mm256_and_pd(take, _mm256_loadu_pd(cell_terms + 4)));
+    f2 = _mm256_add_pd(f2, _mm256_and_pd(take, _mm256_loadu_pd(cell_terms + 8)));
+    count += _mm256_movemask_pd(take) & 1;
+  }
+  _mm256_store_pd(sums, f0);
+  _mm256_store_pd(sums + 4, f1);
+  _mm256_store_pd(sums + 8, f2);
+  return count;
+}
+
+}  // namespace
+
 VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& rows,
                                                                const std::vector<Vec3>& normals,
                                                                std::size_t i, double share,
@@ -96,22 +123,9 @@ VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& 
     if (near_edge(f)) {
       // The ten terms of a cell in three vectors (the last two lanes read the next cell's first
       // terms, or the padding, and are dropped).
-      __m256d f0 = zero, f1 = zero, f2 = zero;
-      int face_count = 0;
-      const double cos_face = cos_face_;
-      for (std::size_t e = 0; e < n; ++e) {
-        const double* cell_terms = terms + std::size_t{cell[e]} * terms_per_cell;
-        const bool same_face = agreements[e] >= cos_face;
-        const __m256d take = _mm256_castsi256_pd(_mm256_set1_epi64x(same_face ? -1 : 0));
-        f0 = _mm256_add_pd(f0, _mm256_and_pd(take, _mm256_loadu_pd(cell_terms)));
-        f1 = _mm256_add_pd(f1, _mm256_and_pd(take, _mm256_loadu_pd(cell_terms + 4)));
-        f2 = _mm256_add_pd(f2, _mm256_and_pd(take, _mm256_loadu_pd(cell_terms + 8)));
-        face_count += same_face;
-      }
+      static_assert(terms_per_cell == 10);  // face_sums_avx's layout
       alignas(32) double sums[12];
-      _mm256_store_pd(sums, f0);
-      _mm256_store_pd(sums + 4, f1);
-      _mm256_store_pd(sums + 8, f2);
+      const int face_count = face_sums_avx(terms, cell, agreements, n, cos_face_, sums);
       f.total = sums[0];
       for (int a = 0; a < 3; ++a) f.mean[a] = sums[1 + a];
       for (int k = 0; k < 6; ++k) f.second[k] = sums[4 + k];

@@ -196,7 +196,7 @@ TEST(BallOutside, SumsEqualGatherOutside) {
       15, 14, 15, [](int, int, int) { return std::uint8_t{1}; });
   const Surface surface(shell, ShellPolicy::shell26);
   const detail::OccupancyBits bits(surface, 2);
-  for (double radius : {1.7, 3.54, 4.0}) {
+  for (double radius : {1.7, 3.54, 4.0, 6.0}) {  // tabled rows up to 4, bit by bit from 5
     const detail::BallOutside fast(bits, surface, radius);
     const auto ball = detail::ball_offsets(radius);
     std::size_t checked = 0;

@@ -59,7 +59,7 @@ class BallOutside {
         const double rest = radius * radius - dy * dy - dz * dz;
         if (rest < 0) continue;
         const int half = std::min(reach, static_cast<int>(std::floor(std::sqrt(rest))));
-        rows_.push_back({dy, dz, half, weight_.size()});
+        rows_.push_back({dy, dz, half, weight_.size(), 0});
         for (int dx = -half; dx <= half; ++dx) {
           const double d2 = double(dx) * dx + dy * dy + dz * dz;
           const double w = d2 > 0 && d2 <= radius * radius ? 1.0 / (d2 * d2) : 0.0;
@@ -67,6 +67,30 @@ class BallOutside {
           length_weight_.push_back(std::sqrt(d2) * w);
         }
       }
+    // Rows of up to max_tabled_cells: their sums for every pattern of outside cells, one table
+    // per distance dy² + dz² from the axis (the rows' weights depend on nothing else).
+    tabled_ = 2 * reach + 1 <= max_tabled_cells;
+    if (!tabled_) return;
+    const std::size_t stride = std::size_t{1} << (2 * reach + 1);
+    std::vector<int> classes(static_cast<std::size_t>(2 * reach * reach + 1), -1);
+    for (Row& row : rows_) {
+      int& c = classes[static_cast<std::size_t>(row.dy * row.dy + row.dz * row.dz)];
+      if (c < 0) {
+        c = static_cast<int>(table_.size() / stride);
+        const int cells = 2 * row.half + 1;
+        table_.resize(table_.size() + stride, RowSums{});
+        RowSums* t = table_.data() + static_cast<std::size_t>(c) * stride;
+        for (unsigned pattern = 0; pattern < (1u << cells); ++pattern)
+          for (int b = 0; b < cells; ++b) {  // in bit order, as the loop over bits adds them
+            if (!(pattern >> b & 1)) continue;
+            const double wb = weight_[row.first + static_cast<std::size_t>(b)];
+            t[pattern].dx_weight += (b - row.half) * wb;
+            t[pattern].weight += wb;
+            t[pattern].length_weight += length_weight_[row.first + static_cast<std::size_t>(b)];
+          }
+      }
+      row.table = static_cast<std::size_t>(c) * stride;
+    }
   }
 
   void gather(int x, int y, int z, OutsideCells& cells) const {
@@ -77,13 +101,19 @@ class BallOutside {
       std::uint64_t outside = mask;  // rows beyond the grid: all outside
       if (py >= 0 && pz >= 0 && py < ny_ && pz < nz_) outside &= ~bits_.window(x - row.half, py, pz);
       const std::uint64_t outside_row = outside;
-      const double* w = weight_.data() + row.first;
-      const double* lw = length_weight_.data() + row.first;
-      for (; outside; outside &= outside - 1) {
-        const int b = std::countr_zero(outside);
-        const double wb = w[b];
-        cells.sum[0] += (b - row.half) * wb, cells.sum[1] += row.dy * wb, cells.sum[2] += row.dz * wb;
-        cells.magnitude += lw[b];
+      if (tabled_) {
+        const RowSums& t = table_[row.table + outside];
+        cells.sum[0] += t.dx_weight, cells.sum[1] += row.dy * t.weight, cells.sum[2] += row.dz * t.weight;
+        cells.magnitude += t.length_weight;
+      } else {
+        const double* w = weight_.data() + row.first;
+        const double* lw = length_weight_.data() + row.first;
+        for (; outside; outside &= outside - 1) {
+          const int b = std::countr_zero(outside);
+          const double wb = w[b];
+          cells.sum[0] += (b - row.half) * wb, cells.sum[1] += row.dy * wb, cells.sum[2] += row.dz * wb;
+          cells.magnitude += lw[b];
+        }
       }
       if (std::abs(row.dy) <= 1 && std::abs(row.dz) <= 1) {
         // The row's cells next to the voxel: bits half − 1 .. half + 1 of the window.
@@ -98,10 +128,19 @@ class BallOutside {
   struct Row {
     int dy, dz, half;
     std::size_t first;  // index of the row's dx = −half in weight_
+    std::size_t table;  // where its class's sums start in table_ (tabled_ only)
   };
+  // Per pattern of a row's outside cells (bit b: dx = b − half): Σ dx·w, Σ w and Σ |d|·w.
+  struct RowSums {
+    double dx_weight = 0, weight = 0, length_weight = 0;
+  };
+  // Radius below 5: at most 512 patterns a class (128 at the default radius: 8 classes, 24 KB).
+  static constexpr int max_tabled_cells = 9;
   const OccupancyBits& bits_;
   int nx_, ny_, nz_;
   std::vector<Row> rows_;
+  bool tabled_ = false;
+  std::vector<RowSums> table_;
   std::vector<double> weight_,
       length_weight_;  // per row, dx = −half .. half: 1/|d|⁴ and |d|/|d|⁴ (0 at d = 0)
 };

@@ -157,15 +157,11 @@ Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, const std::vector<
       }
       double sums[terms_per_cell];
       std::memcpy(sums, face_sums, sizeof sums);
-      f.total = sums[0];
-      for (int a = 0; a < 3; ++a) f.mean[a] = sums[1 + a];
-      for (int k = 0; k < 6; ++k) f.second[k] = sums[4 + k];
-      f.count = face_count;
+      f.set_terms(sums, face_count);
     }
     *face = f;
   }
-  const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
-  return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;
+  return unit_sum_or(sum, own);
 }
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -244,17 +240,13 @@ Vec3 FeatureSmoothing::smooth_walk(const ShellRows& rows, const std::vector<Vec3
     FaceSums f;
     double sums[terms_per_cell];
     std::memcpy(sums, face_sums, sizeof sums);
-    f.total = sums[0];
-    for (int a = 0; a < 3; ++a) f.mean[a] = sums[1 + a];
-    for (int k = 0; k < 6; ++k) f.second[k] = sums[4 + k];
-    f.count = face_count;
+    f.set_terms(sums, face_count);
     f.smallest_dot = smallest_dot;
     *face = f;
   } else {
     for_neighbours(rows, p, [&](std::size_t j, std::size_t cell) { visit(j, cell, std::false_type{}); });
   }
-  const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
-  return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;
+  return unit_sum_or(sum, own);
 }
 
 bool FeatureSmoothing::near_edge(const FaceSums& face) const { return face.smallest_dot < cos_edge_; }

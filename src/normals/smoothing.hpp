@@ -4,6 +4,7 @@
 
 #include <array>
 #include <bit>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -97,6 +98,14 @@ class FeatureSmoothing {
     // the other side of a thin part (cosine ≤ −0.5); 1 when the neighbours are not visited
     // (share 0).
     double smallest_dot = 1;
+    // total, mean and second from the sums of the ten tabulated terms (terms_' order), and
+    // the count of the cells they came from.
+    void set_terms(const double* sums, int cells) {
+      total = sums[0];
+      for (int a = 0; a < 3; ++a) mean[a] = sums[1 + a];
+      for (int k = 0; k < 6; ++k) second[k] = sums[4 + k];
+      count = cells;
+    }
   };
   // The smoothed normal of shell voxel i, from the normals of every shell voxel; `disagreement`
   // (1 − cos) is between its estimates at the chosen and the finest scale. With `face`, also
@@ -184,6 +193,13 @@ inline constexpr double feature_face_deg = 25;
 inline constexpr double feature_planarity = 0.1;
 inline constexpr double feature_max_turn_deg = 20;
 inline constexpr int feature_min_voxels = 8;
+
+// The smoothed normal from the weighted sum of the neighbours' normals (`own` where the sum
+// vanishes).
+inline Vec3 unit_sum_or(const Vec3& sum, const Vec3& own) {
+  const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+  return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;
+}
 
 // A voxel's normal refitted to its face's plane (or `smoothed` where the plane is not used).
 Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed);

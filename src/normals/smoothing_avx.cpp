@@ -125,16 +125,11 @@ VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& 
       // terms, or the padding, and are dropped).
       static_assert(terms_per_cell == 10);  // face_sums_avx's layout
       alignas(32) double sums[12];
-      const int face_count = face_sums_avx(terms, cell, agreements, n, cos_face_, sums);
-      f.total = sums[0];
-      for (int a = 0; a < 3; ++a) f.mean[a] = sums[1 + a];
-      for (int k = 0; k < 6; ++k) f.second[k] = sums[4 + k];
-      f.count = face_count;
+      f.set_terms(sums, face_sums_avx(terms, cell, agreements, n, cos_face_, sums));
     }
     *face = f;
   }
-  const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
-  return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;
+  return unit_sum_or(sum, own);
 }
 
 #else

@@ -165,7 +165,8 @@ class FeatureSmoothing {
   std::vector<BallRow> ball_rows_;
   int widest_run_ = 0;  // cells in the widest row of the ball
   std::size_t ball_cells_ = 0;
-  static constexpr std::size_t gather_capacity = 512;  // gather_neighbours' buffers (ball ≤ 496 cells)
+  // gather_neighbours' buffers: balls of up to 512 cells (radius up to about 4.9; wider ones walk).
+  static constexpr std::size_t gather_capacity = 512;
   std::vector<int> half_width_;                        // by row offset (dz, dy)
   std::vector<std::uint64_t> row_mask_;                // by row offset: the 2·half + 1 bits of the row's run
   // Per cell of the ball, row by row (row_first_: a row offset's first cell, dx = −half), the

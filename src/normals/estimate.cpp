@@ -168,9 +168,10 @@ Vec3 cross(const Vec3& a, const Vec3& b) {
 // The common case of smallest_eigenvector without trigonometry: a positive semi-definite matrix
 // whose smallest eigenvalue stands well apart from the others (a planar neighbourhood), which is
 // what `default` and the refit meet most. The characteristic polynomial p(λ) = det(A − λI) is
-// convex and decreasing from 0 to its smallest root, so Newton's and Halley's methods from below
-// climb to it; the eigenvector is the largest cross product of two rows of A − λI.
-// False where that does not hold or does not converge quickly (Eigen then decides).
+// convex and decreasing from 0 to its smallest root, so Newton's first step from 0, c0/c1, lands
+// below the root; Halley's method (cubic convergence) goes on from there, each step checked. The
+// eigenvector is the largest cross product of two rows of A − λI. False where the matrix is not
+// of that kind or the steps do not settle within 8 (Eigen then decides).
 bool separated_smallest_eigenvector(const std::array<double, 9>& m, Vec3& vector, double& smallest,
                                     double& middle) {
   const double a00 = m[0], a11 = m[4], a22 = m[8], a01 = m[1], a02 = m[2], a12 = m[5];
@@ -179,8 +180,6 @@ bool separated_smallest_eigenvector(const std::array<double, 9>& m, Vec3& vector
   const double c0 =
       a00 * (a11 * a22 - a12 * a12) - a01 * (a01 * a22 - a12 * a02) + a02 * (a01 * a12 - a11 * a02);
   if (!(c2 > 0 && c1 > 0 && c0 >= 0)) return false;
-  // Halley's method (cubic convergence) from the first Newton step from 0, c0/c1, which is
-  // below the root.
   double lambda = c0 / c1;
   bool converged = false;
   for (int step = 0; step < 8 && !converged; ++step) {

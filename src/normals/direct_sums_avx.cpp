@@ -1,8 +1,9 @@
 // DirectSums' three-scale column sums with AVX's four-double vectors, for processors that have
 // it (chosen at run time: the library is built for the x86-64 baseline). Only the functions
-// here are compiled for AVX, with intrinsics (GCC lowers generic vectors before inlining, so
-// the generic templates would not use AVX even inlined here). Each lane does the operations of
-// sum_column_scales<3, Double2, 2, T>, in the same order: the same numbers.
+// here are compiled for AVX, with intrinsics (sum_column_scales with four-double generic vectors,
+// inlined into an AVX function, still came out as SSE code, slower than the two-double one).
+// Each lane does the operations of sum_column_scales<3, Double2, 2, T>, in the same order: the
+// same numbers.
 #include "common/cpu.hpp"
 #include "direct_sums.hpp"
 

@@ -186,7 +186,8 @@ TEST(OccupancyBits, WindowsAreTheInsideCellsAndOutsideBeyondTheGrid) {
 
 // The orientation ball's outside cells summed from the bit rows equal gather_outside's cell by
 // cell sums (to rounding: the order differs), and its outside neighbours are the same, near the
-// grid's faces and around an enclosed cavity (inside, so never counted) too.
+// grid's faces and around an enclosed cavity (inside, so never counted) too; and orienting from
+// the neighbours first gives the same signs.
 TEST(BallOutside, SumsEqualGatherOutside) {
   const VoxelGrid shell = digitize(
       [](const Vec3& p) {
@@ -211,6 +212,16 @@ TEST(BallOutside, SumsEqualGatherOutside) {
           ASSERT_NEAR(a.magnitude, b.magnitude, tolerance) << x << " " << y << " " << z << " r " << radius;
           for (int k = 0; k < 3; ++k) ASSERT_NEAR(a.sum[k], b.sum[k], tolerance) << x << " " << y << " " << z;
           ASSERT_EQ(a.neighbours, b.neighbours) << x << " " << y << " " << z << " r " << radius;
+          // Oriented lazily (the ball summed only when the neighbours leave the sign open), every
+          // direction gets the sign the whole gather gives it.
+          const Vec3 radial = detail::normalized_or_zero({x - 7.3, y - 6.8, z - 7.1});
+          for (const Vec3& n : {radial, Vec3{-radial[0], -radial[1], -radial[2]}, Vec3{0, 0, 1},
+                                detail::normalized_or_zero({1, -2, 0.5}), Vec3{radial[1], -radial[0], 0}}) {
+            detail::OutsideCells lazy;
+            fast.gather_neighbours(x, y, z, lazy);
+            ASSERT_EQ(fast.orient(x, y, z, n, lazy), detail::orient_by_outside(b, n))
+                << x << " " << y << " " << z;
+          }
           ++checked;
         }
     EXPECT_GT(checked, 500u);

@@ -29,8 +29,8 @@ class CovarianceEstimator : public Estimator {
     rows_.add(
         x, y, z, surface_.ny(), surface_.nz(),
         [&](int x0, int py, int pz) { return bits_.window(x0, py, pz); }, m);
-    outside_->gather(x, y, z, scratch.outside);
-    return orient_by_outside(scratch.outside, smallest_eigenvector(m.covariance()));
+    outside_->gather_neighbours(x, y, z, scratch.outside);
+    return outside_->orient(x, y, z, smallest_eigenvector(m.covariance()), scratch.outside);
   }
 
  private:

@@ -368,8 +368,9 @@ class MomentScale {
 
  public:
   // The scale's normal from its moments at (x, y, z).
-  // `outside`: the gathered outside cells of the orientation ball (gathered here when empty and
-  // `gathered` is false; shared by the scales of one voxel).
+  // `outside`: the orientation ball's outside cells (BallOutside::gather_neighbours here when
+  // `gathered` is false, the ball's sums only if the neighbours leave the sign open; shared by
+  // the scales of one voxel).
   Vec3 normal_from(const LocalMoments& m, int x, int y, int z, OutsideCells& outside, bool& gathered) const {
     const Vec3 moment{-m.first[0], -m.first[1], -m.first[2]};
     const double reliability = std::sqrt(dot(moment, moment)) / flat_moment_;
@@ -385,9 +386,9 @@ class MomentScale {
     }
     // The sign comes from the outside cells around the voxel, never from the mass moment: on a
     // thin curved shell the moment leans toward the convex side whichever side the voxel is on.
-    if (!gathered) outside_->gather(x, y, z, outside);
+    if (!gathered) outside_->gather_neighbours(x, y, z, outside);
     gathered = true;
-    const Vec3 plane_normal = orient_by_outside(outside, smallest_eigenvector(covariance));
+    const Vec3 plane_normal = outside_->orient(x, y, z, smallest_eigenvector(covariance), outside);
     if (dot(plane_normal, mass_normal) <= 0) return plane_normal;
     const Vec3 mixed{blend * mass_normal[0] + (1 - blend) * plane_normal[0],
                      blend * mass_normal[1] + (1 - blend) * plane_normal[1],

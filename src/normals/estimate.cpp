@@ -123,7 +123,7 @@ void gather_outside(const Surface& surface, const std::vector<BallOffset>& ball,
   }
 }
 
-Vec3 orient_by_outside(const OutsideCells& cells, Vec3 n) {
+int side_of_neighbours(std::uint32_t neighbours, const Vec3& n) {
   // The air the voxel touches first: when its outside neighbours are all on one side of the
   // plane (or in it) and lie clearly along n (their offsets, weighted as below, at most 60° from
   // it on average), the voxel is a surface voxel of that side, whatever lies farther away: a
@@ -132,7 +132,7 @@ Vec3 orient_by_outside(const OutsideCells& cells, Vec3 n) {
   // the voxel touches, an estimate gone wrong, is left to the whole ball.)
   bool front = false, back = false;
   double along_sum = 0, length_sum = 0;
-  for (std::uint32_t bits = cells.neighbours; bits; bits &= bits - 1) {
+  for (std::uint32_t bits = neighbours; bits; bits &= bits - 1) {
     const int k = std::countr_zero(bits);
     const int dx = k % 3 - 1, dy = k / 3 % 3 - 1, dz = k / 9 - 1;
     const int d2 = dx * dx + dy * dy + dz * dz;
@@ -141,7 +141,11 @@ Vec3 orient_by_outside(const OutsideCells& cells, Vec3 n) {
     const double w = 1.0 / (d2 * d2);
     along_sum += along * w, length_sum += std::sqrt(double(d2)) * w;
   }
-  if (front != back && std::abs(along_sum) >= 0.5 * length_sum) return front ? n : Vec3{-n[0], -n[1], -n[2]};
+  if (front != back && std::abs(along_sum) >= 0.5 * length_sum) return front ? 1 : -1;
+  return 0;
+}
+
+Vec3 orient_by_sums(const OutsideCells& cells, Vec3 n) {
   // Outside neighbours on both sides (a thin part) or none: the outside cells on each side of
   // the plane, each by its distance from the plane weighted
   // by 1/|d|⁴ (so 1/|d|³ per unit of distance: the nearest weigh most, and on a thin shell the
@@ -151,6 +155,12 @@ Vec3 orient_by_outside(const OutsideCells& cells, Vec3 n) {
   const double difference = dot(n, cells.sum);
   if (cells.magnitude == 0 || std::abs(difference) <= 1e-9 * cells.magnitude) return prefer_sky(n);
   return difference > 0 ? n : Vec3{-n[0], -n[1], -n[2]};
+}
+
+Vec3 orient_by_outside(const OutsideCells& cells, Vec3 n) {
+  if (const int side = side_of_neighbours(cells.neighbours, n))
+    return side > 0 ? n : Vec3{-n[0], -n[1], -n[2]};
+  return orient_by_sums(cells, n);
 }
 
 Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ball, int x, int y, int z,

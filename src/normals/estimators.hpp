@@ -26,6 +26,7 @@ struct OutsideCells {
   Vec3 sum{0, 0, 0};
   double magnitude = 0;
   std::uint32_t neighbours = 0;
+  bool summed = true;  // false while only the neighbours are gathered (BallOutside::gather_neighbours)
   static constexpr std::uint32_t neighbour_bit(int dx, int dy, int dz) {
     return std::uint32_t{1} << ((dx + 1) + 3 * (dy + 1) + 9 * (dz + 1));
   }
@@ -186,6 +187,11 @@ void gather_outside(const Surface& surface, const std::vector<BallOffset>& ball,
                     OutsideCells& cells);
 // orient_to_outside from gathered cells.
 Vec3 orient_by_outside(const OutsideCells& cells, Vec3 n);
+// orient_to_outside's two steps. The first: +1 or −1 when the outside neighbours (bits as
+// OutsideCells::neighbours) decide the side of n, 0 when they do not; the second, for that case,
+// from the ball's sums (cells.sum and cells.magnitude).
+int side_of_neighbours(std::uint32_t neighbours, const Vec3& n);
+Vec3 orient_by_sums(const OutsideCells& cells, Vec3 n);
 
 // For tests: the moments of one `default` scale of standard deviation σ at the voxels (mass,
 // first moment, second moments xx yy zz xy xz yz), summed the given way.

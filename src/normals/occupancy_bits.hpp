@@ -61,6 +61,8 @@ class BallOutside {
         const int half = std::min(reach, static_cast<int>(std::floor(std::sqrt(rest))));
         rows_.push_back({dy, dz, half, weight_.size(), 0});
         for (int dx = -half; dx <= half; ++dx) {
+          if (std::abs(dx) <= 1 && std::abs(dy) <= 1 && std::abs(dz) <= 1)
+            ball_neighbours_ |= OutsideCells::neighbour_bit(dx, dy, dz);
           const double d2 = double(dx) * dx + dy * dy + dz * dz;
           const double w = d2 > 0 && d2 <= radius * radius ? 1.0 / (d2 * d2) : 0.0;
           weight_.push_back(w);
@@ -93,14 +95,35 @@ class BallOutside {
     }
   }
 
+  // All of the ball's outside cells around (x, y, z): gather_outside's sums and neighbours.
   void gather(int x, int y, int z, OutsideCells& cells) const {
+    gather_neighbours(x, y, z, cells);
+    gather_sums(x, y, z, cells);
+  }
+
+  // Starts `cells` for (x, y, z) with just its outside neighbours (sums not yet gathered).
+  void gather_neighbours(int x, int y, int z, OutsideCells& cells) const {
     cells = OutsideCells{};
+    cells.summed = false;
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int py = y + dy, pz = z + dz;
+        std::uint32_t outside = 7;  // rows beyond the grid: all outside
+        if (py >= 0 && pz >= 0 && py < ny_ && pz < nz_)
+          outside &= ~static_cast<std::uint32_t>(bits_.window(x - 1, py, pz));
+        cells.neighbours |= outside << (3 * (dy + 1) + 9 * (dz + 1));
+      }
+    cells.neighbours &= ball_neighbours_;
+  }
+
+  // Adds the whole ball's sums to cells started by gather_neighbours.
+  void gather_sums(int x, int y, int z, OutsideCells& cells) const {
+    cells.summed = true;
     for (const Row& row : rows_) {
       const int py = y + row.dy, pz = z + row.dz;
       const std::uint64_t mask = (std::uint64_t{1} << (2 * row.half + 1)) - 1;
       std::uint64_t outside = mask;  // rows beyond the grid: all outside
       if (py >= 0 && pz >= 0 && py < ny_ && pz < nz_) outside &= ~bits_.window(x - row.half, py, pz);
-      const std::uint64_t outside_row = outside;
       if (tabled_) {
         const RowSums& t = table_[row.table + outside];
         cells.sum[0] += t.dx_weight, cells.sum[1] += row.dy * t.weight, cells.sum[2] += row.dz * t.weight;
@@ -115,13 +138,16 @@ class BallOutside {
           cells.magnitude += lw[b];
         }
       }
-      if (std::abs(row.dy) <= 1 && std::abs(row.dz) <= 1) {
-        // The row's cells next to the voxel: bits half − 1 .. half + 1 of the window.
-        for (int dx = std::max(-1, -row.half); dx <= std::min(1, row.half); ++dx)
-          if (outside_row >> (row.half + dx) & 1)
-            cells.neighbours |= OutsideCells::neighbour_bit(dx, row.dy, row.dz);
-      }
     }
+  }
+
+  // orient_by_outside(gather's cells, n) from cells started by gather_neighbours at (x, y, z):
+  // the ball is summed only when the neighbours do not decide, and then kept in cells.
+  Vec3 orient(int x, int y, int z, const Vec3& n, OutsideCells& cells) const {
+    if (const int side = side_of_neighbours(cells.neighbours, n))
+      return side > 0 ? n : Vec3{-n[0], -n[1], -n[2]};
+    if (!cells.summed) gather_sums(x, y, z, cells);
+    return orient_by_sums(cells, n);
   }
 
  private:
@@ -139,6 +165,7 @@ class BallOutside {
   const OccupancyBits& bits_;
   int nx_, ny_, nz_;
   std::vector<Row> rows_;
+  std::uint32_t ball_neighbours_ = 0;  // the neighbours within the ball (bits as OutsideCells')
   bool tabled_ = false;
   std::vector<RowSums> table_;
   std::vector<double> weight_,

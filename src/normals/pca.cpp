@@ -49,8 +49,8 @@ class PcaEstimator : public Estimator {
         },
         m);
     if (m.count < 3) return local_mass_fallback(surface_, x, y, z);
-    outside_->gather(x, y, z, scratch.outside);
-    return orient_by_outside(scratch.outside, smallest_eigenvector(m.covariance()));
+    outside_->gather_neighbours(x, y, z, scratch.outside);
+    return outside_->orient(x, y, z, smallest_eigenvector(m.covariance()), scratch.outside);
   }
 
  private:

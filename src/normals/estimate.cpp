@@ -287,11 +287,13 @@ Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n) {
     }
     return solids;
   };
-  const int front = count_along(1), back = count_along(-1);
-  bool flip = front > back;
+  return orient_by_counts(n, count_along(1), count_along(-1));
+}
+
+Vec3 orient_by_counts(Vec3 n, int front, int back) {
   // VXLSE 1.4x breaks ties toward the sky (+z); then +y, +x so the choice is always defined.
   if (front == back) return prefer_sky(n);
-  if (flip) n = {-n[0], -n[1], -n[2]};
+  if (front > back) n = {-n[0], -n[1], -n[2]};
   return n;
 }
 

@@ -163,6 +163,8 @@ Vec3 local_mass_fallback(const Surface& surface, int x, int y, int z);
 // Chooses the sign of an unsigned direction by casting rays both ways from the voxel centre and
 // counting solid cells (paper §2.4): the side with fewer solids is outside.
 Vec3 orient_by_ray_count(const Surface& surface, int x, int y, int z, Vec3 n);
+// Its choice from the solid counts along n (`front`) and against it.
+Vec3 orient_by_counts(Vec3 n, int front, int back);
 
 // The deterministic choice between n and −n when nothing tells them apart: +z, then +y, then +x.
 Vec3 prefer_sky(Vec3 n);

@@ -13,6 +13,8 @@
 #include <mutex>
 #include <new>
 
+#include "common/parallel.hpp"
+
 namespace voxnorm::detail {
 namespace {
 
@@ -21,6 +23,8 @@ std::mutex& planner_mutex() {
   static std::mutex m;
   return m;
 }
+
+constexpr int field_z_parts = 4;  // the field's z pass: parts of its y rows, run on the threads
 
 // Every array on a 64-byte boundary at least (executing a plan on new arrays needs them aligned
 // alike, to FFTW's SIMD width); large ones on 2 MiB boundaries and, on Linux, in transparent huge
@@ -71,12 +75,13 @@ std::array<int, 3> FieldCorrelator::padded_size(std::array<int, 3> n, std::array
 // the conjugate (FFTW_ESTIMATE picks much slower backward plans for some sizes): then the x pass
 // gives each row reversed, out(−x).
 struct FieldCorrelator::Plans {
-  fftw_plan field_x = nullptr;   // x rows y < ny of one slab
-  fftw_plan kernel_x = nullptr;  // x rows of one slab
-  fftw_plan forward_y = nullptr;  // y columns of one slab
-  fftw_plan forward_z = nullptr;  // z columns, all
-  fftw_plan grid_z = nullptr;     // z columns y < ny
+  fftw_plan field_x = nullptr;     // x rows y < ny of one slab
+  fftw_plan kernel_x = nullptr;    // x rows of one slab
+  fftw_plan forward_y = nullptr;   // y columns of one slab
+  fftw_plan forward_z = nullptr;   // z columns, all
+  fftw_plan grid_z = nullptr;      // z columns y < ny
   fftw_plan backward_x = nullptr;  // x rows y < ny, z < nz
+  std::vector<fftw_plan> field_z;  // the field's z columns, in parts of its y rows
   Plans() = default;
   Plans(const Plans&) = delete;
   Plans& operator=(const Plans&) = delete;
@@ -84,12 +89,19 @@ struct FieldCorrelator::Plans {
     const std::lock_guard<std::mutex> lock(planner_mutex());
     for (fftw_plan p : {field_x, kernel_x, forward_y, forward_z, grid_z, backward_x})
       if (p) fftw_destroy_plan(p);
+    for (fftw_plan p : field_z)
+      if (p) fftw_destroy_plan(p);
   }
-  bool complete() const { return field_x && kernel_x && forward_y && forward_z && grid_z && backward_x; }
+  bool complete() const {
+    return field_x && kernel_x && forward_y && forward_z && grid_z && backward_x &&
+           std::find(field_z.begin(), field_z.end(), nullptr) == field_z.end();
+  }
 };
 
-FieldCorrelator::FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach, const std::vector<double>& field)
+FieldCorrelator::FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach,
+                                 const std::vector<double>& field, unsigned threads)
     : size_(padded_size(n, reach)), plans_(std::make_unique<Plans>()) {
+  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
   const int Lx = size_[0], Ly = size_[1], Lz = size_[2], Hx = Lx / 2 + 1;
   row_ = 2 * static_cast<std::size_t>(Hx);
   slab_ = (static_cast<std::size_t>(Hx) * Ly + 3) / 4 * 4;
@@ -109,23 +121,39 @@ FieldCorrelator::FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach,
     const fftw_iodim y_length{Ly, Hx, Hx}, y_loop{Hx, 1, 1};
     p.forward_y = fftw_plan_guru_dft(1, &y_length, 1, &y_loop, c, c, FFTW_FORWARD, FFTW_ESTIMATE);
     const fftw_iodim z_length{Lz, S, S};
-    const fftw_iodim all_columns[2] = {{Hx, 1, 1}, {Ly, Hx, Hx}}, grid_columns[2] = {{Hx, 1, 1}, {n[1], Hx, Hx}};
+    const fftw_iodim all_columns[2] = {{Hx, 1, 1}, {Ly, Hx, Hx}},
+                     grid_columns[2] = {{Hx, 1, 1}, {n[1], Hx, Hx}};
     p.forward_z = fftw_plan_guru_dft(1, &z_length, 2, all_columns, c, c, FFTW_FORWARD, FFTW_ESTIMATE);
     p.grid_z = fftw_plan_guru_dft(1, &z_length, 2, grid_columns, c, c, FFTW_FORWARD, FFTW_ESTIMATE);
     const fftw_iodim out_rows[2] = {{n[1], Hx, 2 * Hx}, {n[2], S, 2 * S}};
     p.backward_x = fftw_plan_guru_dft_c2r(1, &x_length, 2, out_rows, c, r, FFTW_ESTIMATE);
+    // As many parts whatever the thread count, so that the numbers do not depend on it.
+    const int parts = std::min(Ly, field_z_parts);
+    for (int part = 0; part < parts; ++part) {
+      const int y0 = Ly * part / parts, y1 = Ly * (part + 1) / parts;
+      const fftw_iodim part_columns[2] = {{Hx, 1, 1}, {y1 - y0, Hx, Hx}};
+      fftw_complex* first = c + static_cast<std::size_t>(Hx) * y0;
+      p.field_z.push_back(
+          fftw_plan_guru_dft(1, &z_length, 2, part_columns, first, first, FFTW_FORWARD, FFTW_ESTIMATE));
+    }
   }
   if (!plans_->complete()) throw std::bad_alloc();
-  // The field's transform: its slabs z < nz, rows y < ny; the rest stays zero.
-  std::memset(static_cast<void*>(field_spectrum_.get()), 0, sizeof(std::complex<double>) * spectrum_cells_);
-  for (int z = 0; z < n[2]; ++z) {
-    for (int y = 0; y < n[1]; ++y)
-      std::copy_n(field.data() + static_cast<std::size_t>(n[0]) * (y + static_cast<std::size_t>(n[1]) * z), n[0],
-                  r + row_ * y + 2 * slab_ * z);
-    fftw_execute_dft_r2c(plans_->field_x, r + 2 * slab_ * z, c + slab_ * z);
-    fftw_execute_dft(plans_->forward_y, c + slab_ * z, c + slab_ * z);
-  }
-  fftw_execute_dft(plans_->forward_z, c, c);
+  // The field's transform on the threads: x and y a slab at a time (its slabs z < nz, rows
+  // y < ny; the rest stays zero), then z in parts of the y rows.
+  parallel_for(static_cast<std::size_t>(Lz), threads, 4, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t z = begin; z < end; ++z) {
+      std::memset(static_cast<void*>(c + slab_ * z), 0, sizeof(std::complex<double>) * slab_);
+      if (z >= static_cast<std::size_t>(n[2])) continue;
+      for (int y = 0; y < n[1]; ++y)
+        std::copy_n(field.data() + static_cast<std::size_t>(n[0]) * (y + static_cast<std::size_t>(n[1]) * z),
+                    n[0], r + row_ * y + 2 * slab_ * z);
+      fftw_execute_dft_r2c(plans_->field_x, r + 2 * slab_ * z, c + slab_ * z);
+      fftw_execute_dft(plans_->forward_y, c + slab_ * z, c + slab_ * z);
+    }
+  });
+  parallel_for(plans_->field_z.size(), threads, 1, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t part = begin; part < end; ++part) fftw_execute(plans_->field_z[part]);
+  });
 }
 
 FieldCorrelator::~FieldCorrelator() = default;
@@ -142,7 +170,8 @@ void FieldCorrelator::Work::clear() {
   std::fill(slab_used_.begin(), slab_used_.end(), 0);
 }
 
-void FieldCorrelator::Work::set_row(int dy, int dz, const double* m, int count, double negative, double positive) {
+void FieldCorrelator::Work::set_row(int dy, int dz, const double* m, int count, double negative,
+                                    double positive) {
   // Stored mirrored, at −d (mod L): the convolution of the field with the stored array is the
   // correlation with k.
   const auto& L = c_.size_;

@@ -23,13 +23,15 @@ int smooth_size(int n);
 
 // out(c) = Σ_p field(p) · k(p − c) for every cell c of an n[0] × n[1] × n[2] grid (x fastest),
 // for kernels k supported on |d_a| ≤ reach[a]. Each axis is zero-padded to L_a ≥ n_a + reach_a
-// (smooth_size; even for x), so the circular convolution of the transforms equals the linear one on the grid. The 3-D
-// transforms run axis by axis, in place, skipping the rows that are zero (the field's padding,
-// a kernel's empty slabs) or not needed (outputs outside the grid), and x and y one z slab at a
-// time while the slab is in cache.
+// (smooth_size; even for x), so the circular convolution of the transforms equals the linear one on the grid.
+// The 3-D transforms run axis by axis, in place, skipping the rows that are zero (the field's padding, a
+// kernel's empty slabs) or not needed (outputs outside the grid), and x and y one z slab at a time while the
+// slab is in cache.
 class FieldCorrelator {
  public:
-  FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach, const std::vector<double>& field);
+  // The field's transform runs on `threads` (0: all cores).
+  FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach, const std::vector<double>& field,
+                  unsigned threads = 1);
   ~FieldCorrelator();  // destroys the plans (under the planner's lock)
   FieldCorrelator(const FieldCorrelator&) = delete;
   FieldCorrelator& operator=(const FieldCorrelator&) = delete;

@@ -33,8 +33,10 @@ std::array<int, 2> locked_axes(int normal_axis) {
 
 // Whether orient_by_ray_count gives n's answer for every direction within `margin` of n: no
 // cell a ray steps into is within reach of a cell boundary, and when the counts tie, the sign
-// prefer_sky goes by is not within reach of 0. Mirrors orient_by_ray_count's steps.
-bool ray_count_is_stable(const Surface& surface, int x, int y, int z, const Vec3& n, double margin) {
+// prefer_sky goes by is not within reach of 0. Mirrors orient_by_ray_count's steps, and gives
+// its counts (`front`, `back`: orient_by_counts then orients n as orient_by_ray_count does).
+bool ray_count_is_stable(const Surface& surface, int x, int y, int z, const Vec3& n, double margin,
+                         int& front, int& back) {
   constexpr int steps = 12;
   auto count_along = [&](double sign, bool& stable) {
     int solids = 0;
@@ -44,8 +46,9 @@ bool ray_count_is_stable(const Surface& surface, int x, int y, int z, const Vec3
       int c[3];
       for (int a = 0; a < 3; ++a) {
         const double t = start[a] + 0.5 + sign * s * n[a];
-        if (std::abs(t - std::round(t)) <= s * margin + 1e-12 * (1 + std::abs(t))) stable = false;
-        c[a] = static_cast<int>(std::floor(t));
+        const double below = std::floor(t), fraction = t - below;  // to the nearest boundary:
+        if (std::min(fraction, 1 - fraction) <= s * margin + 1e-12 * (1 + std::abs(t))) stable = false;
+        c[a] = static_cast<int>(below);
       }
       if (c[0] == last[0] && c[1] == last[1] && c[2] == last[2]) continue;
       last[0] = c[0], last[1] = c[1], last[2] = c[2];
@@ -54,7 +57,7 @@ bool ray_count_is_stable(const Surface& surface, int x, int y, int z, const Vec3
     return solids;
   };
   bool stable = true;
-  const int front = count_along(1, stable), back = count_along(-1, stable);
+  front = count_along(1, stable), back = count_along(-1, stable);
   if (!stable) return false;
   // A tie goes to prefer_sky, which looks at n's z first and at y and x only when z is exactly
   // 0: a z within reach of 0 can go either way.
@@ -239,9 +242,11 @@ std::optional<Vec3> TangentPlaneEstimator::finish(int x, int y, int z, const Tan
     if (noise > 0 && length <= zero_length + length_noise) return std::nullopt;
     if (length > zero_length) {
       const Vec3 n{c[0] / length, c[1] / length, c[2] / length};
-      if (noise > 0 && !ray_count_is_stable(surface_, x, y, z, n, 2 * length_noise / length))
+      if (noise == 0) return orient_by_ray_count(surface_, x, y, z, n);
+      int front, back;
+      if (!ray_count_is_stable(surface_, x, y, z, n, 2 * length_noise / length, front, back))
         return std::nullopt;
-      return orient_by_ray_count(surface_, x, y, z, n);
+      return orient_by_counts(n, front, back);
     }
   }
   // A needle or a lone line of voxels: no plane. Documented fallback (the paper has none).
@@ -291,7 +296,7 @@ std::vector<TangentSums> TangentPlaneEstimator::fft_sums(std::span<const std::ar
   if (voxels.empty()) return sums;
   std::vector<double> field(static_cast<std::size_t>(n[0]) * n[1] * n[2], 0.0);
   for (const auto& p : surface_.shell()) field[cell(p[0], p[1], p[2])] = 1;
-  const FieldCorrelator correlator(n, reach_, field);
+  const FieldCorrelator correlator(n, reach_, field, threads);
 
   // |k_a(d)| = |d_a|/|d|³ over one octant (d ≥ 0) of the clipped ball, 0 outside it: every kernel
   // below is these magnitudes with signs. Rows along x, for each (|dy|, |dz|).

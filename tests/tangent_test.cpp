@@ -3,6 +3,9 @@
 #include <random>
 
 #include "normals/estimators.hpp"
+#if VOXNORM_HAVE_FFTW
+#include "normals/fft_correlation.hpp"
+#endif
 #include "test_support.hpp"
 #include "voxnorm/normals.hpp"
 #include "voxnorm/shapes.hpp"
@@ -26,11 +29,13 @@ NormalOptions tangent(double radius = 3.54, unsigned threads = 0) {
 }
 
 VoxelGrid box_grid(int n, int lo, int hi) {
-  return digitize([&](const Vec3& p) {
-    double d = -1e9;
-    for (int k = 0; k < 3; ++k) d = std::max(d, std::max(lo - p[k], p[k] - hi));
-    return d;
-  }, n, n, n, [](int, int, int) { return std::uint8_t{1}; });
+  return digitize(
+      [&](const Vec3& p) {
+        double d = -1e9;
+        for (int k = 0; k < 3; ++k) d = std::max(d, std::max(lo - p[k], p[k] - hi));
+        return d;
+      },
+      n, n, n, [](int, int, int) { return std::uint8_t{1}; });
 }
 
 TEST(Tangent, KernelIsCachedOverTheEuclideanBall) {
@@ -99,9 +104,9 @@ SphereStats sphere_errors(double radius, double r, unsigned seed, ShellPolicy po
   std::uniform_real_distribution<double> offset(0, 1);
   const int n = static_cast<int>(2 * radius) + 12;
   const Vec3 c{n / 2.0 + offset(rng), n / 2.0 + offset(rng), n / 2.0 + offset(rng)};
-  const VoxelGrid grid = digitize([&](const Vec3& p) {
-    return std::hypot(p[0] - c[0], p[1] - c[1], p[2] - c[2]) - radius;
-  }, n, n, n, [](int, int, int) { return std::uint8_t{1}; });
+  const VoxelGrid grid =
+      digitize([&](const Vec3& p) { return std::hypot(p[0] - c[0], p[1] - c[1], p[2] - c[2]) - radius; }, n,
+               n, n, [](int, int, int) { return std::uint8_t{1}; });
   const Surface surface(grid, policy);
   const auto normals = estimate_normals(surface, surface.shell(), tangent(r));
   double sum = 0, worst = 0;
@@ -129,16 +134,18 @@ TEST(Tangent, SphereRadius16IsInThePapersBand) {
     EXPECT_GE(shell.mean, 8.0) << "seed " << seed;
     EXPECT_LE(shell.mean, 25.0) << "seed " << seed;
     EXPECT_LT(shell.flipped_fraction, 0.02) << "seed " << seed;
-    std::printf("sphere R16 r3.54 seed %u: face shell mean %.2f° max %.1f° flips %.3f%%; 26-shell mean %.2f° flips %.3f%%\n",
-                seed, s.mean, s.max, 100 * s.flipped_fraction, shell.mean, 100 * shell.flipped_fraction);
+    std::printf(
+        "sphere R16 r3.54 seed %u: face shell mean %.2f° max %.1f° flips %.3f%%; 26-shell mean %.2f° flips "
+        "%.3f%%\n",
+        seed, s.mean, s.max, 100 * s.flipped_fraction, shell.mean, 100 * shell.flipped_fraction);
   }
 }
 
 TEST(Tangent, ResultDoesNotDependOnThreadCount) {
   std::mt19937 rng(7);
-  const VoxelGrid grid = digitize([](const Vec3& p) {
-    return std::hypot(p[0] - 20.3, p[1] - 19.6, (p[2] - 20.1) * 1.3) - 15;
-  }, 40, 40, 40, [](int, int, int) { return std::uint8_t{1}; });
+  const VoxelGrid grid =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 20.3, p[1] - 19.6, (p[2] - 20.1) * 1.3) - 15; },
+               40, 40, 40, [](int, int, int) { return std::uint8_t{1}; });
   const Surface surface(grid, ShellPolicy::shell26);
   const auto one = estimate_normals(surface, surface.shell(), tangent(3.54, 1));
   const auto two = estimate_normals(surface, surface.shell(), tangent(3.54, 2));
@@ -229,13 +236,16 @@ struct Shape {
 std::vector<Shape> fft_shapes() {
   auto one = [](int, int, int) { return std::uint8_t{1}; };
   std::vector<Shape> shapes;
-  shapes.push_back({"sphere", digitize([](const Vec3& p) { return std::hypot(p[0] - 15.3, p[1] - 14.8, p[2] - 15.1) - 11; },
-                                       31, 30, 31, one)});
-  shapes.push_back({"torus", digitize([](const Vec3& p) {
-                                        const double ring = std::hypot(p[0] - 18.2, p[1] - 17.6) - 11;
-                                        return std::hypot(ring, p[2] - 8.4) - 4.5;
-                                      },
-                                      37, 36, 17, one)});
+  shapes.push_back(
+      {"sphere",
+       digitize([](const Vec3& p) { return std::hypot(p[0] - 15.3, p[1] - 14.8, p[2] - 15.1) - 11; }, 31, 30,
+                31, one)});
+  shapes.push_back({"torus", digitize(
+                                 [](const Vec3& p) {
+                                   const double ring = std::hypot(p[0] - 18.2, p[1] - 17.6) - 11;
+                                   return std::hypot(ring, p[2] - 8.4) - 4.5;
+                                 },
+                                 37, 36, 17, one)});
   return shapes;
 }
 
@@ -279,13 +289,16 @@ TEST(TangentSummation, FftSumsEqualDirectSums) {
       }
       // 1e-4 relative to the largest magnitude of the quantity over the voxels (the FFT's errors
       // are absolute, alike for every voxel); and within the bound the FFT path's decisions use.
-      for (const auto& [name, e] : {std::pair{"variation", variation}, {"NE - SE", north_east}, {"SW - SE", south_west}}) {
+      for (const auto& [name, e] :
+           {std::pair{"variation", variation}, {"NE - SE", north_east}, {"SW - SE", south_west}}) {
         EXPECT_GT(e.scale, 0) << shape.name << " r " << r << " " << name;
         EXPECT_LE(e.worst, 1e-4 * e.scale) << shape.name << " r " << r << " " << name;
         EXPECT_LE(e.worst, estimator.fft_noise()) << shape.name << " r " << r << " " << name;
       }
-      std::printf("%s r %.2f: max |fft - direct| variation %.2g (of %.3g), NE-SE %.2g, SW-SE %.2g; bound %.2g\n", shape.name, r,
-                  variation.worst, variation.scale, north_east.worst, south_west.worst, estimator.fft_noise());
+      std::printf(
+          "%s r %.2f: max |fft - direct| variation %.2g (of %.3g), NE-SE %.2g, SW-SE %.2g; bound %.2g\n",
+          shape.name, r, variation.worst, variation.scale, north_east.worst, south_west.worst,
+          estimator.fft_noise());
     }
   }
 }
@@ -318,17 +331,21 @@ TEST(TangentSummation, FftNormalsEqualDirectNormals) {
       ASSERT_EQ(direct.size(), fft.size());
       std::size_t disagree = 0;
       for (std::size_t i = 0; i < shell.size(); ++i)
-        if (!(angle_deg(direct[i], fft[i]) < 1e-3) && table.nearest(direct[i]) != table.nearest(fft[i])) ++disagree;
+        if (!(angle_deg(direct[i], fft[i]) < 1e-3) && table.nearest(direct[i]) != table.nearest(fft[i]))
+          ++disagree;
       EXPECT_EQ(disagree, 0u) << shape.name << " r " << r;
       // The FFT path's result does not depend on the thread count either.
-      EXPECT_EQ(fft, estimate_normals(surface, shell, tangent_by(Summation::fft, r, 1))) << shape.name << " r " << r;
-      EXPECT_EQ(fft, estimate_normals(surface, shell, tangent_by(Summation::fft, r, 5))) << shape.name << " r " << r;
+      EXPECT_EQ(fft, estimate_normals(surface, shell, tangent_by(Summation::fft, r, 1)))
+          << shape.name << " r " << r;
+      EXPECT_EQ(fft, estimate_normals(surface, shell, tangent_by(Summation::fft, r, 5)))
+          << shape.name << " r " << r;
 
       const detail::TangentPlaneEstimator estimator(surface, r, Summation::fft, shell, 2);
       detail::Scratch scratch;
       for (const auto& p : shell) estimator.normal_at(p[0], p[1], p[2], scratch);
-      std::printf("%s r %.2f: %zu voxels, %zu summed directly by the FFT path (decisions within its rounding)\n", shape.name,
-                  r, shell.size(), estimator.direct_fallbacks());
+      std::printf(
+          "%s r %.2f: %zu voxels, %zu summed directly by the FFT path (decisions within its rounding)\n",
+          shape.name, r, shell.size(), estimator.direct_fallbacks());
       if (!shape.degenerate) {
         EXPECT_LT(estimator.direct_fallbacks(), shell.size() / 10) << shape.name << " r " << r;
       }
@@ -341,7 +358,8 @@ TEST(TangentSummation, AutomaticSumsDirectlyAtSmallRadiiAndByFftAtLargeOnes) {
   const Surface surface(grid, ShellPolicy::shell26);
   const auto& shell = surface.shell();
   using detail::TangentPlaneEstimator;
-  EXPECT_EQ(TangentPlaneEstimator(surface, 3.54, Summation::automatic, shell, 2).strategy(), Summation::direct);
+  EXPECT_EQ(TangentPlaneEstimator(surface, 3.54, Summation::automatic, shell, 2).strategy(),
+            Summation::direct);
   EXPECT_EQ(TangentPlaneEstimator(surface, 60, Summation::direct, shell, 2).strategy(), Summation::direct);
   // Only the voxels asked for are summed: a handful costs less directly, whatever the radius.
   EXPECT_EQ(TangentPlaneEstimator(surface, 60, Summation::automatic, std::span(shell).first(5), 2).strategy(),
@@ -351,6 +369,58 @@ TEST(TangentSummation, AutomaticSumsDirectlyAtSmallRadiiAndByFftAtLargeOnes) {
   EXPECT_EQ(TangentPlaneEstimator(surface, 3.54, Summation::fft, shell, 2).strategy(), large);
   EXPECT_EQ(summation_available(Summation::fft), detail::fft_available());
 }
+
+#if VOXNORM_HAVE_FFTW
+// An even kernel's spectrum from its octant's cosine sums (set_even) correlates as the whole
+// kernel's transform does (set_row, transform), and both equal the correlation summed cell by
+// cell; padded sizes odd and even.
+TEST(FieldCorrelator, AnEvenKernelFromItsOctantCorrelatesAsItsWholeTransform) {
+  using detail::FieldCorrelator;
+  std::mt19937 random(11);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const std::array<std::array<int, 3>, 2> cases[] = {
+      {{{9, 7, 6}, {3, 3, 3}}}, {{{12, 5, 11}, {11, 4, 10}}}, {{{8, 9, 10}, {2, 8, 1}}}};
+  bool odd_size = false;
+  for (const auto& [n, reach] : cases) {
+    std::vector<double> field(static_cast<std::size_t>(n[0]) * n[1] * n[2]);
+    for (double& f : field) f = unit(random) < 0.3 ? 1 : 0;
+    const FieldCorrelator correlator(n, reach, field, 2);
+    for (int a = 0; a < 3; ++a) odd_size |= correlator.padded()[a] % 2 == 1;
+    const int ox = reach[0] + 1, oy = reach[1] + 1, oz = reach[2] + 1;
+    std::vector<double> m(static_cast<std::size_t>(ox) * oy * oz);
+    for (double& v : m) v = unit(random);
+    auto octant = [&](int dx, int dy, int dz) {
+      return m[static_cast<std::size_t>(std::abs(dx) + ox * (std::abs(dy) + oy * std::abs(dz)))];
+    };
+    FieldCorrelator::Work whole(correlator), even(correlator);
+    whole.clear();
+    for (int dz = -reach[2]; dz <= reach[2]; ++dz)
+      for (int dy = -reach[1]; dy <= reach[1]; ++dy)
+        whole.set_row(dy, dz, &m[static_cast<std::size_t>(ox * (std::abs(dy) + oy * std::abs(dz)))], ox, 1,
+                      1);
+    whole.transform();
+    whole.correlate({});
+    even.set_even(m.data());
+    even.correlate({});
+    for (int z = 0; z < n[2]; ++z)
+      for (int y = 0; y < n[1]; ++y)
+        for (int x = 0; x < n[0]; ++x) {
+          double sum = 0;  // Σ_p field(p)·k(p − c)
+          for (int dz = -reach[2]; dz <= reach[2]; ++dz)
+            for (int dy = -reach[1]; dy <= reach[1]; ++dy)
+              for (int dx = -reach[0]; dx <= reach[0]; ++dx) {
+                const int px = x + dx, py = y + dy, pz = z + dz;
+                if (px < 0 || py < 0 || pz < 0 || px >= n[0] || py >= n[1] || pz >= n[2]) continue;
+                sum += field[static_cast<std::size_t>(px + n[0] * (py + n[1] * pz))] * octant(dx, dy, dz);
+              }
+          ASSERT_NEAR(even.at(x, y, z), whole.at(x, y, z), 1e-12 * (1 + std::abs(sum)))
+              << x << " " << y << " " << z;
+          ASSERT_NEAR(even.at(x, y, z), sum, 1e-10 * (1 + std::abs(sum))) << x << " " << y << " " << z;
+        }
+  }
+  EXPECT_TRUE(odd_size);
+}
+#endif
 
 }  // namespace
 }  // namespace voxnorm

@@ -75,13 +75,14 @@ std::array<int, 3> FieldCorrelator::padded_size(std::array<int, 3> n, std::array
 // the conjugate (FFTW_ESTIMATE picks much slower backward plans for some sizes): then the x pass
 // gives each row reversed, out(−x).
 struct FieldCorrelator::Plans {
-  fftw_plan field_x = nullptr;     // x rows y < ny of one slab
-  fftw_plan kernel_x = nullptr;    // x rows of one slab
-  fftw_plan forward_y = nullptr;   // y columns of one slab
-  fftw_plan forward_z = nullptr;   // z columns, all
-  fftw_plan grid_z = nullptr;      // z columns y < ny
-  fftw_plan backward_x = nullptr;  // x rows y < ny, z < nz
-  std::vector<fftw_plan> field_z;  // the field's z columns, in parts of its y rows
+  fftw_plan field_x = nullptr;            // x rows y < ny of one slab
+  fftw_plan kernel_x = nullptr;           // x rows of one slab
+  fftw_plan forward_y = nullptr;          // y columns of one slab
+  fftw_plan forward_z = nullptr;          // z columns, all
+  fftw_plan grid_z = nullptr;             // z columns y < ny
+  fftw_plan backward_x = nullptr;         // x rows y < ny, z < nz
+  std::vector<fftw_plan> field_z;         // the field's z columns, in parts of its y rows
+  std::array<fftw_plan, 3> even_lines{};  // per axis: even_batch lines of L_a reals, r2c (set_even)
   Plans() = default;
   Plans(const Plans&) = delete;
   Plans& operator=(const Plans&) = delete;
@@ -91,16 +92,19 @@ struct FieldCorrelator::Plans {
       if (p) fftw_destroy_plan(p);
     for (fftw_plan p : field_z)
       if (p) fftw_destroy_plan(p);
+    for (fftw_plan p : even_lines)
+      if (p) fftw_destroy_plan(p);
   }
   bool complete() const {
     return field_x && kernel_x && forward_y && forward_z && grid_z && backward_x &&
-           std::find(field_z.begin(), field_z.end(), nullptr) == field_z.end();
+           std::find(field_z.begin(), field_z.end(), nullptr) == field_z.end() &&
+           std::find(even_lines.begin(), even_lines.end(), nullptr) == even_lines.end();
   }
 };
 
 FieldCorrelator::FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach,
                                  const std::vector<double>& field, unsigned threads)
-    : size_(padded_size(n, reach)), plans_(std::make_unique<Plans>()) {
+    : size_(padded_size(n, reach)), reach_(reach), plans_(std::make_unique<Plans>()) {
   if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
   const int Lx = size_[0], Ly = size_[1], Lz = size_[2], Hx = Lx / 2 + 1;
   row_ = 2 * static_cast<std::size_t>(Hx);
@@ -127,6 +131,15 @@ FieldCorrelator::FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach,
     p.grid_z = fftw_plan_guru_dft(1, &z_length, 2, grid_columns, c, c, FFTW_FORWARD, FFTW_ESTIMATE);
     const fftw_iodim out_rows[2] = {{n[1], Hx, 2 * Hx}, {n[2], S, 2 * S}};
     p.backward_x = fftw_plan_guru_dft_c2r(1, &x_length, 2, out_rows, c, r, FFTW_ESTIMATE);
+    // set_even's lines, on arrays aligned as a Work's (FFTW_ESTIMATE does not touch them).
+    const auto lines = allocate<double>(static_cast<std::size_t>(even_batch) * longest_axis());
+    const auto spectra =
+        allocate<std::complex<double>>(static_cast<std::size_t>(even_batch) * (longest_axis() / 2 + 1));
+    for (int a = 0; a < 3; ++a) {
+      const int L = size_[a];
+      p.even_lines[a] = fftw_plan_many_dft_r2c(1, &L, even_batch, lines.get(), nullptr, 1, L,
+                                               as_fftw(spectra.get()), nullptr, 1, L / 2 + 1, FFTW_ESTIMATE);
+    }
     // As many parts whatever the thread count, so that the numbers do not depend on it.
     const int parts = std::min(Ly, field_z_parts);
     for (int part = 0; part < parts; ++part) {
@@ -164,6 +177,72 @@ FieldCorrelator::Work::Work(const FieldCorrelator& correlator)
       product_(allocate<std::complex<double>>(correlator.spectrum_cells_)),
       output_(reinterpret_cast<const double*>(product_.get())),
       slab_used_(static_cast<std::size_t>(correlator.size_[2]), 0) {}
+
+void FieldCorrelator::Work::set_even(const double* m) {
+  // The even extension of k has the real spectrum K̂(ω) = Σ_d m(|d|)·Π_a cos(2π ω_a d_a / L_a),
+  // a function of ω'_a = min(ω_a, L_a − ω_a) ≤ L_a/2: the cosine sums along each axis in turn,
+  // over the octant alone (an eighth of the grid), each as the real part of the r2c transform of
+  // a line's even extension to the period, a batch of lines at a time. (FFTW's own REDFT00 does
+  // the same sums without SIMD code, three times slower here.) Each pass reads what the one
+  // before wrote and writes its lines whole; the extension's other cells stay zero (the
+  // transforms are out of place and keep their input).
+  const auto& L = c_.size_;
+  const auto& R = c_.reach_;
+  const std::array<std::size_t, 3> extent{static_cast<std::size_t>(L[0] / 2 + 1),
+                                          static_cast<std::size_t>(L[1] / 2 + 1),
+                                          static_cast<std::size_t>(L[2] / 2 + 1)};
+  const std::array<std::size_t, 3> layout{1, extent[0], extent[0] * extent[1]};
+  std::array<std::size_t, 3> current{static_cast<std::size_t>(R[0] + 1), static_cast<std::size_t>(R[1] + 1),
+                                     static_cast<std::size_t>(R[2] + 1)};
+  if (octant_.empty()) {
+    octant_.resize(extent[0] * extent[1] * extent[2]);
+    lines_ = allocate<double>(static_cast<std::size_t>(even_batch) * c_.longest_axis());
+    line_spectra_ =
+        allocate<std::complex<double>>(static_cast<std::size_t>(even_batch) * (c_.longest_axis() / 2 + 1));
+  }
+  double* v = octant_.data();
+  for (std::size_t dz = 0; dz < current[2]; ++dz)
+    for (std::size_t dy = 0; dy < current[1]; ++dy)
+      std::copy_n(m + current[0] * (dy + current[1] * dz), current[0], v + layout[1] * dy + layout[2] * dz);
+  for (int a = 0; a < 3; ++a) {
+    const int b = a == 0 ? 1 : 0, c = a == 2 ? 1 : 2;  // the other two axes
+    const std::size_t length = static_cast<std::size_t>(L[a]), count = current[a];
+    const std::size_t lines = current[b] * current[c], step = layout[a];
+    std::fill_n(lines_.get(), static_cast<std::size_t>(even_batch) * length, 0.0);
+    for (std::size_t first = 0; first < lines; first += even_batch) {
+      const std::size_t batch = std::min<std::size_t>(even_batch, lines - first);
+      auto line_start = [&](std::size_t i) {
+        return v + layout[static_cast<std::size_t>(b)] * (i % current[static_cast<std::size_t>(b)]) +
+               layout[static_cast<std::size_t>(c)] * (i / current[static_cast<std::size_t>(b)]);
+      };
+      for (std::size_t t = 0; t < batch; ++t) {
+        const double* in = line_start(first + t);
+        double* line = lines_.get() + t * length;
+        line[0] = in[0];
+        for (std::size_t j = 1; j < count; ++j) line[j] = line[length - j] = in[j * step];
+      }
+      fftw_execute_dft_r2c(c_.plans_->even_lines[static_cast<std::size_t>(a)], lines_.get(),
+                           as_fftw(line_spectra_.get()));
+      for (std::size_t t = 0; t < batch; ++t) {
+        double* out = line_start(first + t);
+        const std::complex<double>* spectrum = line_spectra_.get() + t * (length / 2 + 1);
+        for (std::size_t k = 0; k < extent[a]; ++k) out[k * step] = spectrum[k].real();
+      }
+    }
+    current[a] = extent[a];
+  }
+  // The spectrum array, as transform() leaves it: K̂ real (k is even, so its mirror is itself).
+  double* spectrum = reinterpret_cast<double*>(kernel_.get());
+  for (int z = 0; z < L[2]; ++z) {
+    const std::size_t wz = static_cast<std::size_t>(std::min(z, L[2] - z));
+    for (int y = 0; y < L[1]; ++y) {
+      const std::size_t wy = static_cast<std::size_t>(std::min(y, L[1] - y));
+      const double* from = v + layout[1] * wy + layout[2] * wz;
+      double* row = spectrum + c_.row_ * y + 2 * c_.slab_ * z;
+      for (std::size_t x = 0; x < extent[0]; ++x) row[2 * x] = from[x], row[2 * x + 1] = 0;
+    }
+  }
+}
 
 void FieldCorrelator::Work::clear() {
   std::memset(static_cast<void*>(kernel_.get()), 0, sizeof(std::complex<double>) * c_.spectrum_cells_);

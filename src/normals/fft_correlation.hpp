@@ -3,6 +3,7 @@
 // only with VOXNORM_WITH_FFTW (the library defines VOXNORM_HAVE_FFTW then).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <complex>
 #include <cstddef>
@@ -53,6 +54,10 @@ class FieldCorrelator {
     // −count < dx ≤ 0 and positive · m[dx] for 0 < dx < count (count ≤ reach_x + 1).
     void set_row(int dy, int dz, const double* m, int count, double negative, double positive);
     void transform();  // k̂, after the rows are set
+    // k̂ for an even kernel, k(d) = m(|d_x|, |d_y|, |d_z|), without clear(), set_row() and
+    // transform(): m on the octant d ≥ 0, (reach_x + 1)·(reach_y + 1)·(reach_z + 1) values, x
+    // fastest. A fraction of transform()'s cost.
+    void set_even(const double* m);
 
     // The kernel correlated: k' with spectrum direct·k̂(ω) + direct_conj·conj(k̂(ω)) +
     // reflected·k̂(Rω) + reflected_conj·conj(k̂(Rω)), R the reflection of axis `reflect` (1 = y or
@@ -75,10 +80,15 @@ class FieldCorrelator {
     AlignedArray<std::complex<double>> kernel_, product_;  // each a real array and, in place, its spectrum
     const double* output_;
     std::vector<char> slab_used_;  // z slabs of the kernel with a row set
+    std::vector<double> octant_;   // set_even's spectrum on the octant, and its lines:
+    AlignedArray<double> lines_;
+    AlignedArray<std::complex<double>> line_spectra_;
   };
 
  private:
-  std::array<int, 3> size_;
+  static constexpr int even_batch = 32;  // lines set_even transforms at once
+  int longest_axis() const { return std::max({size_[0], size_[1], size_[2]}); }
+  std::array<int, 3> size_, reach_;
   std::size_t row_ = 0;   // doubles per real row, 2·Hx (Hx = L_x/2 + 1 complex values)
   std::size_t slab_ = 0;  // complex values per z slab: Hx·L_y, rounded up to 64 bytes
   std::size_t spectrum_cells_ = 0;

@@ -70,7 +70,7 @@ bool ray_count_is_stable(const Surface& surface, int x, int y, int z, const Vec3
 // transform of the padded grid (N cells) times the transforms' count in such units, plus the
 // planning and allocation.
 constexpr double direct_ns_per_cell = 2.8;
-constexpr double fft_transforms = 23;  // the field ½, variation 3·(1 + ½), 3 axes · 3 · (1 + 2·½)
+constexpr double fft_transforms = 21.5;  // the field ½, variation 3·(½ + ½), 3 axes · 3 · (1 + 2·½)
 constexpr double fft_ns_per_point = 0.3;
 constexpr double fft_fixed_ns = 3e6;
 #endif
@@ -373,17 +373,14 @@ std::vector<TangentSums> TangentPlaneEstimator::fft_sums(std::span<const std::ar
     FieldCorrelator::Work& work = *held;
     for (std::size_t j = begin; j < end; ++j) {
       const auto [axis, component] = jobs[j];
-      work.clear();
       if (axis < 0) {
-        for (int dz = -reach_[2]; dz <= reach_[2]; ++dz)
-          for (int dy = -reach_[1]; dy <= reach_[1]; ++dy)
-            work.set_row(dy, dz, octant_row(component, dy, dz), ox, 1, 1);
-        work.transform();
+        work.set_even(octant[static_cast<std::size_t>(component)].data());  // |k_c| is even
         work.correlate({});
         for (std::size_t i = 0; i < voxels.size(); ++i)
           sums[i].variation[component] = work.at(voxels[i][0], voxels[i][1], voxels[i][2]);
         continue;
       }
+      work.clear();
       const auto [a0, a1] = locked_axes(axis);
       // k_c(d) = −sign(d_c)·|k_c(d)| on SW: rows with d[a0] ≤ 0 and d[a1] ≤ 0 (and dx ≤ 0 only,
       // when x is locked).

@@ -371,11 +371,12 @@ TEST(TangentSummation, AutomaticSumsDirectlyAtSmallRadiiAndByFftAtLargeOnes) {
 }
 
 #if VOXNORM_HAVE_FFTW
-// An even kernel's spectrum from its octant's cosine sums (set_even) correlates as the whole
-// kernel's transform does (set_row, transform), and both equal the correlation summed cell by
-// cell; padded sizes odd and even.
-TEST(FieldCorrelator, AnEvenKernelFromItsOctantCorrelatesAsItsWholeTransform) {
+// A kernel of one parity on every axis, its spectrum from the octant's cosine and sine sums
+// (set_symmetric), correlates as the whole kernel's transform does (set_row, transform), and both
+// equal the correlation summed cell by cell; every parity, padded sizes odd and even.
+TEST(FieldCorrelator, ASymmetricKernelFromItsOctantCorrelatesAsItsWholeTransform) {
   using detail::FieldCorrelator;
+  using Parity = FieldCorrelator::Work::Parity;
   std::mt19937 random(11);
   std::uniform_real_distribution<double> unit(0, 1);
   const std::array<std::array<int, 3>, 2> cases[] = {
@@ -387,36 +388,50 @@ TEST(FieldCorrelator, AnEvenKernelFromItsOctantCorrelatesAsItsWholeTransform) {
     const FieldCorrelator correlator(n, reach, field, 2);
     for (int a = 0; a < 3; ++a) odd_size |= correlator.padded()[a] % 2 == 1;
     const int ox = reach[0] + 1, oy = reach[1] + 1, oz = reach[2] + 1;
-    std::vector<double> m(static_cast<std::size_t>(ox) * oy * oz);
-    for (double& v : m) v = unit(random);
-    auto octant = [&](int dx, int dy, int dz) {
-      return m[static_cast<std::size_t>(std::abs(dx) + ox * (std::abs(dy) + oy * std::abs(dz)))];
-    };
-    FieldCorrelator::Work whole(correlator), even(correlator);
-    whole.clear();
-    for (int dz = -reach[2]; dz <= reach[2]; ++dz)
-      for (int dy = -reach[1]; dy <= reach[1]; ++dy)
-        whole.set_row(dy, dz, &m[static_cast<std::size_t>(ox * (std::abs(dy) + oy * std::abs(dz)))], ox, 1,
-                      1);
-    whole.transform();
-    whole.correlate({});
-    even.set_even(m.data());
-    even.correlate({});
-    for (int z = 0; z < n[2]; ++z)
-      for (int y = 0; y < n[1]; ++y)
-        for (int x = 0; x < n[0]; ++x) {
-          double sum = 0;  // Σ_p field(p)·k(p − c)
-          for (int dz = -reach[2]; dz <= reach[2]; ++dz)
-            for (int dy = -reach[1]; dy <= reach[1]; ++dy)
-              for (int dx = -reach[0]; dx <= reach[0]; ++dx) {
-                const int px = x + dx, py = y + dy, pz = z + dz;
-                if (px < 0 || py < 0 || pz < 0 || px >= n[0] || py >= n[1] || pz >= n[2]) continue;
-                sum += field[static_cast<std::size_t>(px + n[0] * (py + n[1] * pz))] * octant(dx, dy, dz);
-              }
-          ASSERT_NEAR(even.at(x, y, z), whole.at(x, y, z), 1e-12 * (1 + std::abs(sum)))
-              << x << " " << y << " " << z;
-          ASSERT_NEAR(even.at(x, y, z), sum, 1e-10 * (1 + std::abs(sum))) << x << " " << y << " " << z;
+    for (int pattern = 0; pattern < 8; ++pattern) {
+      const std::array<Parity, 3> parity{pattern & 1 ? Parity::odd : Parity::even,
+                                         pattern & 2 ? Parity::odd : Parity::even,
+                                         pattern & 4 ? Parity::odd : Parity::even};
+      std::vector<double> m(static_cast<std::size_t>(ox) * oy * oz);
+      for (double& v : m) v = unit(random);
+      auto sign = [&](int axis, int d) { return parity[axis] == Parity::odd ? (d > 0) - (d < 0) : 1; };
+      auto kernel = [&](int dx, int dy, int dz) {
+        return sign(0, dx) * sign(1, dy) * sign(2, dz) *
+               m[static_cast<std::size_t>(std::abs(dx) + ox * (std::abs(dy) + oy * std::abs(dz)))];
+      };
+      FieldCorrelator::Work whole(correlator), symmetric(correlator);
+      whole.clear();
+      for (int dz = -reach[2]; dz <= reach[2]; ++dz)
+        for (int dy = -reach[1]; dy <= reach[1]; ++dy) {
+          // set_row's rows: m·(row sign) for dx ≥ 0 and ·(−1 on an odd x) for dx < 0; its dx = 0
+          // takes the "negative" factor, so on an odd x that cell is given as 0.
+          std::vector<double> row(m.begin() + ox * (std::abs(dy) + oy * std::abs(dz)),
+                                  m.begin() + ox * (std::abs(dy) + oy * std::abs(dz)) + ox);
+          if (parity[0] == Parity::odd) row[0] = 0;
+          const double s = sign(1, dy) * sign(2, dz);
+          whole.set_row(dy, dz, row.data(), ox, parity[0] == Parity::odd ? -s : s, s);
         }
+      whole.transform();
+      whole.correlate({});
+      symmetric.set_symmetric(parity, m.data());
+      symmetric.correlate({});
+      for (int z = 0; z < n[2]; ++z)
+        for (int y = 0; y < n[1]; ++y)
+          for (int x = 0; x < n[0]; ++x) {
+            double sum = 0;  // Σ_p field(p)·k(p − c)
+            for (int dz = -reach[2]; dz <= reach[2]; ++dz)
+              for (int dy = -reach[1]; dy <= reach[1]; ++dy)
+                for (int dx = -reach[0]; dx <= reach[0]; ++dx) {
+                  const int px = x + dx, py = y + dy, pz = z + dz;
+                  if (px < 0 || py < 0 || pz < 0 || px >= n[0] || py >= n[1] || pz >= n[2]) continue;
+                  sum += field[static_cast<std::size_t>(px + n[0] * (py + n[1] * pz))] * kernel(dx, dy, dz);
+                }
+            ASSERT_NEAR(symmetric.at(x, y, z), whole.at(x, y, z), 1e-12 * (1 + std::abs(sum)))
+                << "parity " << pattern << " at " << x << " " << y << " " << z;
+            ASSERT_NEAR(symmetric.at(x, y, z), sum, 1e-10 * (1 + std::abs(sum)))
+                << "parity " << pattern << " at " << x << " " << y << " " << z;
+          }
+    }
   }
   EXPECT_TRUE(odd_size);
 }

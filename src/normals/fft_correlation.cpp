@@ -179,13 +179,19 @@ FieldCorrelator::Work::Work(const FieldCorrelator& correlator)
       slab_used_(static_cast<std::size_t>(correlator.size_[2]), 0) {}
 
 void FieldCorrelator::Work::set_even(const double* m) {
-  // The even extension of k has the real spectrum K̂(ω) = Σ_d m(|d|)·Π_a cos(2π ω_a d_a / L_a),
-  // a function of ω'_a = min(ω_a, L_a − ω_a) ≤ L_a/2: the cosine sums along each axis in turn,
-  // over the octant alone (an eighth of the grid), each as the real part of the r2c transform of
-  // a line's even extension to the period, a batch of lines at a time. (FFTW's own REDFT00 does
-  // the same sums without SIMD code, three times slower here.) Each pass reads what the one
-  // before wrote and writes its lines whole; the extension's other cells stay zero (the
-  // transforms are out of place and keep their input).
+  set_symmetric({Parity::even, Parity::even, Parity::even}, m);
+}
+
+void FieldCorrelator::Work::set_symmetric(std::array<Parity, 3> parity, const double* m) {
+  // k(d) = m(|d|)·Π_odd sgn d_a has the spectrum K̂(ω) = Π_a S_a(ω_a) applied to m: on an even
+  // axis the cosine sum m(0) + 2·Σ_j m(j)·cos(2πjω/L), on an odd one −2i·Σ_j m(j)·sin(2πjω/L).
+  // Both are functions of ω' = min(ω, L − ω) ≤ L/2 (the sine's sign flips past L/2), so they are
+  // summed along each axis in turn over the octant alone (an eighth of the grid), as the real
+  // part, or minus the imaginary part, of the r2c transform of each line's even or odd extension
+  // to the period, a batch of lines at a time. (FFTW's own REDFT00 and RODFT00 do the same sums
+  // without SIMD code, three times slower here.) Each pass reads what the one before wrote and
+  // writes its lines whole; the extension's other cells stay zero (the transforms are out of
+  // place and keep their input).
   const auto& L = c_.size_;
   const auto& R = c_.reach_;
   const std::array<std::size_t, 3> extent{static_cast<std::size_t>(L[0] / 2 + 1),
@@ -205,6 +211,7 @@ void FieldCorrelator::Work::set_even(const double* m) {
     for (std::size_t dy = 0; dy < current[1]; ++dy)
       std::copy_n(m + current[0] * (dy + current[1] * dz), current[0], v + layout[1] * dy + layout[2] * dz);
   for (int a = 0; a < 3; ++a) {
+    const bool odd = parity[static_cast<std::size_t>(a)] == Parity::odd;
     const int b = a == 0 ? 1 : 0, c = a == 2 ? 1 : 2;  // the other two axes
     const std::size_t length = static_cast<std::size_t>(L[a]), count = current[a];
     const std::size_t lines = current[b] * current[c], step = layout[a];
@@ -218,28 +225,48 @@ void FieldCorrelator::Work::set_even(const double* m) {
       for (std::size_t t = 0; t < batch; ++t) {
         const double* in = line_start(first + t);
         double* line = lines_.get() + t * length;
-        line[0] = in[0];
-        for (std::size_t j = 1; j < count; ++j) line[j] = line[length - j] = in[j * step];
+        line[0] = odd ? 0.0 : in[0];  // sgn 0 = 0
+        for (std::size_t j = 1; j < count; ++j) {
+          const double value = in[j * step];
+          line[j] = value;
+          line[length - j] = odd ? -value : value;
+        }
       }
       fftw_execute_dft_r2c(c_.plans_->even_lines[static_cast<std::size_t>(a)], lines_.get(),
                            as_fftw(line_spectra_.get()));
       for (std::size_t t = 0; t < batch; ++t) {
         double* out = line_start(first + t);
         const std::complex<double>* spectrum = line_spectra_.get() + t * (length / 2 + 1);
-        for (std::size_t k = 0; k < extent[a]; ++k) out[k * step] = spectrum[k].real();
+        if (odd) {
+          for (std::size_t k = 0; k < extent[a]; ++k) out[k * step] = -spectrum[k].imag();
+          out[0] = 0;                                         // sin 0
+          if (length % 2 == 0) out[(length / 2) * step] = 0;  // sin πj
+        } else {
+          for (std::size_t k = 0; k < extent[a]; ++k) out[k * step] = spectrum[k].real();
+        }
       }
     }
     current[a] = extent[a];
   }
-  // The spectrum array, as transform() leaves it: K̂ real (k is even, so its mirror is itself).
+  // The spectrum array as transform() leaves it: that of the stored (mirrored) kernel k(−d),
+  // conj(K̂) = i^(odd axes)·(signs)·R, with R the octant's sums.
+  int odd_axes = 0;
+  for (Parity p : parity) odd_axes += p == Parity::odd;
+  const int part = odd_axes % 2;                    // 0: real, 1: imaginary
+  const double phase = odd_axes >= 2 ? -1.0 : 1.0;  // i^k: 1, i, −1, −i
   double* spectrum = reinterpret_cast<double*>(kernel_.get());
   for (int z = 0; z < L[2]; ++z) {
     const std::size_t wz = static_cast<std::size_t>(std::min(z, L[2] - z));
+    const double sz = parity[2] == Parity::odd && z > L[2] - z ? -1.0 : 1.0;
     for (int y = 0; y < L[1]; ++y) {
       const std::size_t wy = static_cast<std::size_t>(std::min(y, L[1] - y));
+      const double sign = phase * sz * (parity[1] == Parity::odd && y > L[1] - y ? -1.0 : 1.0);
       const double* from = v + layout[1] * wy + layout[2] * wz;
       double* row = spectrum + c_.row_ * y + 2 * c_.slab_ * z;
-      for (std::size_t x = 0; x < extent[0]; ++x) row[2 * x] = from[x], row[2 * x + 1] = 0;
+      for (std::size_t x = 0; x < extent[0]; ++x) {
+        row[2 * x + part] = sign * from[x];
+        row[2 * x + 1 - part] = 0;
+      }
     }
   }
 }

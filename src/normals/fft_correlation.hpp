@@ -54,9 +54,12 @@ class FieldCorrelator {
     // −count < dx ≤ 0 and positive · m[dx] for 0 < dx < count (count ≤ reach_x + 1).
     void set_row(int dy, int dz, const double* m, int count, double negative, double positive);
     void transform();  // k̂, after the rows are set
-    // k̂ for an even kernel, k(d) = m(|d_x|, |d_y|, |d_z|), without clear(), set_row() and
-    // transform(): m on the octant d ≥ 0, (reach_x + 1)·(reach_y + 1)·(reach_z + 1) values, x
-    // fastest. A fraction of transform()'s cost.
+    // k̂ for a kernel of one parity on every axis, k(d) = m(|d_x|, |d_y|, |d_z|)·Π sgn(d_a) over
+    // the odd axes, without clear(), set_row() and transform(): m on the octant d ≥ 0,
+    // (reach_x + 1)·(reach_y + 1)·(reach_z + 1) values, x fastest (on an odd axis d = 0 is not
+    // read: sgn 0 = 0). A fraction of transform()'s cost. set_even: all axes even.
+    enum class Parity : unsigned char { even, odd };
+    void set_symmetric(std::array<Parity, 3> parity, const double* m);
     void set_even(const double* m);
 
     // The kernel correlated: k' with spectrum direct·k̂(ω) + direct_conj·conj(k̂(ω)) +
@@ -80,13 +83,13 @@ class FieldCorrelator {
     AlignedArray<std::complex<double>> kernel_, product_;  // each a real array and, in place, its spectrum
     const double* output_;
     std::vector<char> slab_used_;  // z slabs of the kernel with a row set
-    std::vector<double> octant_;   // set_even's spectrum on the octant, and its lines:
+    std::vector<double> octant_;   // set_symmetric's spectrum on the octant, and its lines:
     AlignedArray<double> lines_;
     AlignedArray<std::complex<double>> line_spectra_;
   };
 
  private:
-  static constexpr int even_batch = 32;  // lines set_even transforms at once
+  static constexpr int even_batch = 32;  // lines set_symmetric transforms at once
   int longest_axis() const { return std::max({size_[0], size_[1], size_[2]}); }
   std::array<int, 3> size_, reach_;
   std::size_t row_ = 0;   // doubles per real row, 2·Hx (Hx = L_x/2 + 1 complex values)

@@ -15,6 +15,7 @@ add_library(voxnorm STATIC
   normals/tangent.cpp
   normals/neighbors.cpp
   normals/cubed.cpp
+  normals/kernel_sums.cpp
   normals/gaussian.cpp
   normals/covariance.cpp
   normals/pca.cpp
@@ -50,7 +51,8 @@ target_link_libraries(voxnorm PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen>)
 # cmake/voxnormConfig.cmake.in).
 find_package(PNG REQUIRED)
 target_link_libraries(voxnorm PRIVATE PNG::PNG)
-# FFTW: the tangent method's whole-grid (FFT) summation, normals/fft_correlation.cpp.
+# FFTW: the whole-grid (FFT) summation of `tangent`, `cubed` and `gaussian` (normals/fft_correlation.cpp,
+# normals/kernel_sums.cpp).
 if(VOXNORM_HAVE_FFTW)
   target_sources(voxnorm PRIVATE normals/fft_correlation.cpp)
   target_link_libraries(voxnorm PRIVATE FFTW3::fftw3)

@@ -6,6 +6,7 @@
 
 #include "normals/direct_sums.hpp"
 #include "normals/estimators.hpp"
+#include "normals/kernel_sums.hpp"
 #include "normals/occupancy_bits.hpp"
 #include "test_support.hpp"
 #include "voxnorm/normals.hpp"
@@ -259,6 +260,53 @@ TEST(Orientation, TheAirAVoxelTouchesDecidesItsSide) {
   only_corner.magnitude = 10;
   const Vec3 sideways = detail::normalized_or_zero({1, -1, 0.2});
   EXPECT_LT(detail::orient_by_outside(only_corner, sideways)[2], 0.0);
+}
+
+// `cubed` and `gaussian` summed for all voxels at once by FFT give the normals of their direct
+// sums (to rounding, and exactly where a decision lies within the FFT's rounding bound: those
+// voxels are summed directly), at radii up to beyond the grid; `automatic` picks either.
+TEST(KernelSums, CubedAndGaussianByFftGiveTheDirectNormals) {
+  if (!detail::KernelSums::available()) GTEST_SKIP() << "built without FFTW (VOXNORM_WITH_FFTW)";
+  const auto solid = [](int, int, int) { return std::uint8_t{1}; };
+  const VoxelGrid ball =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 11.3, p[1] - 10.6, p[2] - 9.8) - 8.4; }, 23, 22,
+               21, solid);
+  const VoxelGrid plate = digitize(
+      [](const Vec3& p) {
+        return std::max(std::abs(p[2] - 6.5) - 0.5, std::hypot(p[0] - 9, p[1] - 8) - 7.5);
+      },
+      18, 16, 13, solid);
+  const VoxelGrid torus = digitize(
+      [](const Vec3& p) {
+        const double ring = std::hypot(p[0] - 13.2, p[1] - 12.7) - 8.5;
+        return std::hypot(ring, p[2] - 6.4) - 3.6;
+      },
+      27, 26, 13, solid);
+  for (const VoxelGrid* grid : {&ball, &plate, &torus}) {
+    const Surface surface(*grid, ShellPolicy::shell26);
+    for (NormalMethod method : {NormalMethod::cubed, NormalMethod::gaussian})
+      for (double radius : {3.54, 9.0, 40.0}) {
+        NormalOptions o;
+        o.method = method;
+        o.radius = radius;
+        o.threads = 2;
+        o.summation = Summation::direct;
+        const auto direct = estimate_normals(surface, surface.shell(), o);
+        o.summation = Summation::fft;
+        const auto fft = estimate_normals(surface, surface.shell(), o);
+        o.summation = Summation::automatic;
+        const auto automatic = estimate_normals(surface, surface.shell(), o);
+        ASSERT_EQ(direct.size(), fft.size());
+        double worst = 0;  // |a − b| of unit vectors: the angle between them, in radians
+        for (std::size_t i = 0; i < direct.size(); ++i)
+          for (const auto* other : {&fft, &automatic}) {
+            const Vec3& a = direct[i];
+            const Vec3& b = (*other)[i];
+            worst = std::max(worst, std::hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]));
+          }
+        EXPECT_LT(worst, 1e-9) << normal_method_name(method) << " r " << radius;
+      }
+  }
 }
 
 }  // namespace

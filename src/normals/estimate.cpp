@@ -54,8 +54,10 @@ bool summation_available(Summation summation) {
 namespace detail {
 
 std::unique_ptr<Estimator> make_neighbors(const Surface& surface);
-std::unique_ptr<Estimator> make_cubed(const Surface& surface, double radius);
-std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius, unsigned threads);
+std::unique_ptr<Estimator> make_cubed(const Surface& surface, double radius, Summation summation,
+                                      std::span<const std::array<int, 3>> voxels, unsigned threads);
+std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius, Summation summation,
+                                         std::span<const std::array<int, 3>> voxels, unsigned threads);
 std::unique_ptr<Estimator> make_covariance(const Surface& surface, double radius, unsigned threads);
 std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius, unsigned threads);
 std::unique_ptr<Estimator> make_default(const Surface& surface, double radius, Summation summation,
@@ -74,9 +76,9 @@ std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOp
     case NormalMethod::neighbors:
       return make_neighbors(surface);
     case NormalMethod::cubed:
-      return make_cubed(surface, radius);
+      return make_cubed(surface, radius, options.summation, voxels, options.threads);
     case NormalMethod::gaussian:
-      return make_gaussian(surface, radius, options.threads);
+      return make_gaussian(surface, radius, options.summation, voxels, options.threads);
     case NormalMethod::covariance:
       return make_covariance(surface, radius, options.threads);
     case NormalMethod::pca:
@@ -86,11 +88,18 @@ std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOp
 }
 
 std::vector<BallOffset> ball_offsets(double radius) {
+  const int reach = static_cast<int>(std::floor(radius));
+  return ball_offsets(radius, {reach, reach, reach});
+}
+
+std::vector<BallOffset> ball_offsets(double radius, std::array<int, 3> limit) {
   std::vector<BallOffset> ball;
   const int reach = static_cast<int>(std::floor(radius));
-  for (int dz = -reach; dz <= reach; ++dz)
-    for (int dy = -reach; dy <= reach; ++dy)
-      for (int dx = -reach; dx <= reach; ++dx) {
+  for (int a = 0; a < 3; ++a)
+    limit[static_cast<std::size_t>(a)] = std::min(limit[static_cast<std::size_t>(a)], reach);
+  for (int dz = -limit[2]; dz <= limit[2]; ++dz)
+    for (int dy = -limit[1]; dy <= limit[1]; ++dy)
+      for (int dx = -limit[0]; dx <= limit[0]; ++dx) {
         const int d2 = dx * dx + dy * dy + dz * dz;
         if (d2 > 0 && d2 <= radius * radius)
           ball.push_back({dx, dy, dz, std::sqrt(double(d2)), 1.0 / (double(d2) * d2)});
@@ -98,6 +107,24 @@ std::vector<BallOffset> ball_offsets(double radius) {
   std::stable_sort(ball.begin(), ball.end(),
                    [](const BallOffset& a, const BallOffset& b) { return a.length < b.length; });
   return ball;
+}
+
+std::size_t ball_offset_count(double radius, std::array<int, 3> limit) {
+  const int reach = static_cast<int>(std::floor(radius));
+  for (int a = 0; a < 3; ++a)
+    limit[static_cast<std::size_t>(a)] = std::min(limit[static_cast<std::size_t>(a)], reach);
+  std::size_t count = 0;
+  for (int dz = -limit[2]; dz <= limit[2]; ++dz)
+    for (int dy = -limit[1]; dy <= limit[1]; ++dy) {
+      const double rest = radius * radius - dy * dy - dz * dz;
+      if (rest < 0) continue;
+      // dx² ≤ rest, as ball_offsets tests d² ≤ r² (with d2 an integer: ⌊√rest⌋, nudged exact).
+      int half = std::min(limit[0], static_cast<int>(std::floor(std::sqrt(rest))));
+      while (half < limit[0] && double(half + 1) * (half + 1) + dy * dy + dz * dz <= radius * radius) ++half;
+      while (half >= 0 && double(half) * half + dy * dy + dz * dz > radius * radius) --half;
+      if (half >= 0) count += static_cast<std::size_t>(2 * half + 1) - (dy == 0 && dz == 0 ? 1 : 0);
+    }
+  return count;
 }
 
 Vec3 prefer_sky(Vec3 n) {

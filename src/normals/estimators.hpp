@@ -66,6 +66,11 @@ struct BallOffset {
   double orientation_weight;  // 1/length⁴: an outside cell's weight in gather_outside
 };
 std::vector<BallOffset> ball_offsets(double radius);
+// The same without the offsets beyond `limit` on some axis (|d_a| ≤ limit_a), in the same order:
+// for a grid of limit_a + 1 cells a side, the offsets that can meet a cell.
+std::vector<BallOffset> ball_offsets(double radius, std::array<int, 3> limit);
+// How many offsets that is, without listing them.
+std::size_t ball_offset_count(double radius, std::array<int, 3> limit);
 
 inline bool in_grid(const Surface& s, int x, int y, int z) {
   return x >= 0 && y >= 0 && z >= 0 && x < s.nx() && y < s.ny() && z < s.nz();

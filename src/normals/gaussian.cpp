@@ -1,27 +1,77 @@
 // `gaussian`: minus the gradient of the occupancy smoothed by a Gaussian, evaluated at the voxel
 // centre: −Σ_solid ∇G(c − p) ∝ −Σ d·exp(−|d|²/2σ²). σ = r / 2.36 (r = 3.54 gives σ = 1.5, the
 // sweet spot measured in normal-estimation.md §4.3), truncated at ⌊3σ⌋ cells on each axis (the
-// Gaussian is separable, so its sums come from rows of the occupancy bits: DirectSums).
+// Gaussian is separable, so its sums come from rows of the occupancy bits: DirectSums). The sums
+// are correlations of the solid cells with fixed kernels (−d_a·w(d), odd on axis a), so at large
+// radii they come for all voxels at once by FFT instead (KernelSums: cost set by the grid, not by
+// the radius), whichever a cost model finds cheaper.
 #include <optional>
 
 #include "direct_sums.hpp"
 #include "estimators.hpp"
+#include "kernel_sums.hpp"
 
 namespace voxnorm::detail {
 namespace {
 
+// Measured on this machine (ta_omcv, one thread): the row sums cost about 3.4 ns a row of a
+// voxel's box, the cell-by-cell sum (beyond the rows' reach) about 3 ns a cell.
+constexpr double row_ns = 3.4, cell_ns = 3.0;
+
 class GaussianEstimator : public Estimator {
  public:
-  GaussianEstimator(const Surface& surface, double radius, unsigned threads)
+  GaussianEstimator(const Surface& surface, double radius, Summation summation,
+                    std::span<const std::array<int, 3>> voxels, unsigned threads)
       : surface_(surface), bits_(surface, threads) {
     const double sigma = radius / 2.36;
     reach_ = static_cast<int>(std::floor(3 * sigma));
     for (int d = -reach_; d <= reach_; ++d) weights_.push_back(std::exp(-d * d / (2 * sigma * sigma)));
     const DirectSums::Scale scale[] = {{reach_, &weights_}};
     sums_.emplace(bits_, surface, scale);
+    const int n[3] = {surface.nx(), surface.ny(), surface.nz()};
+    const std::array<int, 3> reach{std::min(reach_, n[0] - 1), std::min(reach_, n[1] - 1),
+                                   std::min(reach_, n[2] - 1)};
+    bool fft = summation == Summation::fft;
+    if (summation == Summation::automatic) {
+      const double side = 2.0 * reach_ + 1;
+      const double direct =
+          sums_->usable() ? side * side * row_ns
+                          : double(2 * reach[0] + 1) * (2 * reach[1] + 1) * (2 * reach[2] + 1) * cell_ns;
+      fft = double(voxels.size()) * direct > KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 3);
+    }
+    if (!fft || !KernelSums::available() || voxels.empty()) return;
+    const int ox = reach[0] + 1, oy = reach[1] + 1, oz = reach[2] + 1;
+    std::vector<SymmetricKernel> kernels(3);
+    for (std::size_t a = 0; a < 3; ++a) {
+      kernels[a].odd[a] = true;
+      kernels[a].octant.assign(static_cast<std::size_t>(ox) * oy * oz, 0.0);
+    }
+    for (int dz = 0; dz < oz; ++dz)
+      for (int dy = 0; dy < oy; ++dy)
+        for (int dx = 0; dx < ox; ++dx) {
+          const double w = weight(dx) * weight(dy) * weight(dz);
+          const int d[3] = {dx, dy, dz};
+          for (std::size_t a = 0; a < 3; ++a)
+            kernels[a].octant[static_cast<std::size_t>(dx + ox * (dy + oy * dz))] = -d[a] * w;
+        }
+    std::vector<double> field(static_cast<std::size_t>(n[0]) * n[1] * n[2], 0.0);
+    for (int z = 0; z < n[2]; ++z)
+      for (int y = 0; y < n[1]; ++y)
+        for (int x = 0; x < n[0]; ++x)
+          if (surface.inside(x, y, z)) field[static_cast<std::size_t>(x + n[0] * (y + n[1] * z))] = 1;
+    fft_.emplace(surface, field, reach, kernels, voxels, threads);
   }
 
   Vec3 normal_at(int x, int y, int z, Scratch&) const override {
+    if (fft_) {
+      // The FFT's sum, unless it may be too short to normalize within its rounding bound: then the
+      // voxel is summed directly, so both ways give the same normals.
+      if (const int slot = fft_->slot(x, y, z); slot >= 0) {
+        const Vec3 v{fft_->sum(slot, 0), fft_->sum(slot, 1), fft_->sum(slot, 2)};
+        const double length = std::sqrt(dot(v, v));
+        if (length > 8 * fft_->noise() && length > 1e-9) return {v[0] / length, v[1] / length, v[2] / length};
+      }
+    }
     Vec3 sum{0, 0, 0};
     if (sums_->usable()) {
       const LocalMoments m = sums_->first_one(x, y, z);
@@ -47,12 +97,14 @@ class GaussianEstimator : public Estimator {
   int reach_ = 0;
   std::vector<double> weights_;  // exp(−d²/2σ²) for d in [−reach, reach]
   std::optional<DirectSums> sums_;
+  std::optional<KernelSums> fft_;  // the FFT path's sums (when it is the cheaper)
 };
 
 }  // namespace
 
-std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius, unsigned threads) {
-  return std::make_unique<GaussianEstimator>(surface, radius, threads);
+std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius, Summation summation,
+                                         std::span<const std::array<int, 3>> voxels, unsigned threads) {
+  return std::make_unique<GaussianEstimator>(surface, radius, summation, voxels, threads);
 }
 
 }  // namespace voxnorm::detail

@@ -264,8 +264,9 @@ TEST(Orientation, TheAirAVoxelTouchesDecidesItsSide) {
 
 // `cubed` and `gaussian` summed for all voxels at once by FFT give the normals of their direct
 // sums (to rounding, and exactly where a decision lies within the FFT's rounding bound: those
-// voxels are summed directly), at radii up to beyond the grid; `automatic` picks either.
-TEST(KernelSums, CubedAndGaussianByFftGiveTheDirectNormals) {
+// voxels are summed directly), and `covariance` and `pca` exactly the same normals (their
+// moments are integers), at radii up to beyond the grid; `automatic` picks either.
+TEST(KernelSums, EveryMethodByFftGivesTheDirectNormals) {
   if (!detail::KernelSums::available()) GTEST_SKIP() << "built without FFTW (VOXNORM_WITH_FFTW)";
   const auto solid = [](int, int, int) { return std::uint8_t{1}; };
   const VoxelGrid ball =
@@ -284,7 +285,8 @@ TEST(KernelSums, CubedAndGaussianByFftGiveTheDirectNormals) {
       27, 26, 13, solid);
   for (const VoxelGrid* grid : {&ball, &plate, &torus}) {
     const Surface surface(*grid, ShellPolicy::shell26);
-    for (NormalMethod method : {NormalMethod::cubed, NormalMethod::gaussian})
+    for (NormalMethod method :
+         {NormalMethod::cubed, NormalMethod::gaussian, NormalMethod::covariance, NormalMethod::pca})
       for (double radius : {3.54, 9.0, 40.0}) {
         NormalOptions o;
         o.method = method;
@@ -305,6 +307,10 @@ TEST(KernelSums, CubedAndGaussianByFftGiveTheDirectNormals) {
             worst = std::max(worst, std::hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]));
           }
         EXPECT_LT(worst, 1e-9) << normal_method_name(method) << " r " << radius;
+        if (method == NormalMethod::covariance || method == NormalMethod::pca) {
+          EXPECT_EQ(direct, fft) << normal_method_name(method) << " r " << radius;
+          EXPECT_EQ(direct, automatic) << normal_method_name(method) << " r " << radius;
+        }
       }
   }
 }

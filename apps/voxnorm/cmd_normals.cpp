@@ -187,7 +187,7 @@ void add_normals(CLI::App& app, int& exit_code) {
       ->capture_default_str();
   cmd->add_option("--summation", a->summation,
                   "How sums are computed (same normals, different cost): auto picks the cheapest; direct per "
-                  "voxel; rows, grid (default method); fft (tangent, cubed, gaussian; builds with FFTW)")
+                  "voxel; rows, grid (default method); fft (all but default and neighbors; builds with FFTW)")
       ->check(CLI::IsMember({"auto", "direct", "rows", "grid", "fft"}))
       ->capture_default_str();
   cmd->add_flag("--only-missing", a->only_missing,

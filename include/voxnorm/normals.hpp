@@ -33,11 +33,10 @@ std::span<const NormalMethod> all_normal_methods();
 // rounding), only the cost differs. `direct`: per voxel over its whole neighbourhood (cost grows
 // as r³, bounded by the grid). `default` also has `rows` (every grid row smoothed once, the rows
 // of each neighbourhood folded: grows as r², bounded by the grid) and `grid` (the moments of the
-// whole grid with running sums: independent of r). `tangent`, `cubed` and `gaussian` also have
-// `fft` (their sums for the whole grid as FFT convolutions: independent of r; only in builds with
-// FFTW, see summation_available, else direct). `covariance` and `pca` sum directly (by rows of
-// bits up to r ≈ 27, cell by cell beyond). A method without the requested way, and `automatic`,
-// pick the cheapest by a cost model.
+// whole grid with running sums: independent of r). `tangent`, `cubed`, `gaussian`, `covariance`
+// and `pca` also have `fft` (their sums for the whole grid as FFT convolutions: independent of r;
+// only in builds with FFTW, see summation_available, else direct). A method without the
+// requested way, and `automatic`, pick the cheapest by a cost model.
 enum class Summation { automatic, direct, rows, grid, fft };
 
 // False for `fft` in a build without FFTW (VOXNORM_WITH_FFTW=OFF or FFTW not found).

@@ -1,8 +1,12 @@
 // `covariance`: integral-invariant normal (DGtal's II covariance estimator): the eigenvector of the
 // smallest eigenvalue of the covariance of B_r(c) ∩ solid, oriented toward the outside.
-// The ball's solid cells come a row at a time from the occupancy bits (BallRows).
+// The ball's solid cells come a row at a time from the occupancy bits (BallRows); for balls whose
+// rows cost more, the moments and the orientation's sums of all voxels come at once by FFT
+// (BallMomentSums, the same integer moments), whichever a cost model finds cheaper.
+#include <mutex>
 #include <optional>
 
+#include "ball_moment_sums.hpp"
 #include "ball_rows.hpp"
 #include "estimators.hpp"
 #include "occupancy_bits.hpp"
@@ -10,17 +14,44 @@
 namespace voxnorm::detail {
 namespace {
 
+// Cost on one core, measured on this machine (ta_omcv): a ball row of the bit-row path about
+// 17 ns, a cell of the cell-by-cell path about 3 ns.
+constexpr double row_ns = 17, cell_ns = 3;
+
 class CovarianceEstimator : public Estimator {
  public:
-  CovarianceEstimator(const Surface& surface, double radius, unsigned threads)
-      : surface_(surface), ball_(ball_offsets(radius)), bits_(surface, threads), rows_(radius, false) {
+  CovarianceEstimator(const Surface& surface, double radius, Summation summation,
+                      std::span<const std::array<int, 3>> voxels, unsigned threads)
+      : surface_(surface), radius_(radius), bits_(surface, threads), rows_(radius, false) {
+    bool fft = summation == Summation::fft;
+    if (summation == Summation::automatic) {
+      const double per_voxel =
+          rows_.usable()
+              ? ball_row_count(radius) * row_ns
+              : 2.0 * ball_offset_count(radius, {radius_limit(), radius_limit(), radius_limit()}) * cell_ns;
+      fft = double(voxels.size()) * per_voxel > BallMomentSums::cost_ns(surface, radius);
+    }
+    if (fft && KernelSums::available() && !voxels.empty()) {
+      std::vector<double> inside(static_cast<std::size_t>(surface.nx()) * surface.ny() * surface.nz(), 0.0);
+      for (int z = 0; z < surface.nz(); ++z)
+        for (int y = 0; y < surface.ny(); ++y)
+          for (int x = 0; x < surface.nx(); ++x)
+            if (surface.inside(x, y, z))
+              inside[static_cast<std::size_t>(x) + static_cast<std::size_t>(surface.nx()) *
+                                                       (y + static_cast<std::size_t>(surface.ny()) * z)] = 1;
+      fft_.emplace(surface, radius, inside, voxels, threads);
+    }
     if (rows_.usable()) outside_.emplace(bits_, surface, std::max(radius, min_orientation_radius));
   }
 
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
     OffsetMoments m;
+    if (fft_ && fft_->moments(x, y, z, m))  // the same integers as summed below
+      if (const auto n = fft_->orient(x, y, z, smallest_eigenvector(m.covariance()))) return *n;
+    m = OffsetMoments{};
     m.add(0, 0, 0);   // the voxel itself
     if (!outside_) {  // a ball beyond one window: cell by cell
+      std::call_once(ball_listed_, [this] { ball_ = ball_offsets(radius_); });
       for (const BallOffset& o : ball_)
         if (inside_cell(surface_, x + o.dx, y + o.dy, z + o.dz)) m.add(o.dx, o.dy, o.dz);
       return orient_to_outside(surface_, ball_, x, y, z, smallest_eigenvector(m.covariance()),
@@ -34,17 +65,23 @@ class CovarianceEstimator : public Estimator {
   }
 
  private:
+  int radius_limit() const { return std::max({surface_.nx(), surface_.ny(), surface_.nz()}) - 1; }
+
   const Surface& surface_;
-  std::vector<BallOffset> ball_;
+  double radius_;
+  mutable std::once_flag ball_listed_;
+  mutable std::vector<BallOffset> ball_;  // the cell-by-cell path's ball, listed when first needed
   const OccupancyBits bits_;
   const BallRows rows_;                 // the ball's solid cells, from bits_
   std::optional<BallOutside> outside_;  // the ball's outside cells (empty when rows_ is not usable)
+  std::optional<BallMomentSums> fft_;   // the FFT path's sums (when it is the cheaper)
 };
 
 }  // namespace
 
-std::unique_ptr<Estimator> make_covariance(const Surface& surface, double radius, unsigned threads) {
-  return std::make_unique<CovarianceEstimator>(surface, radius, threads);
+std::unique_ptr<Estimator> make_covariance(const Surface& surface, double radius, Summation summation,
+                                           std::span<const std::array<int, 3>> voxels, unsigned threads) {
+  return std::make_unique<CovarianceEstimator>(surface, radius, summation, voxels, threads);
 }
 
 }  // namespace voxnorm::detail

@@ -58,8 +58,10 @@ std::unique_ptr<Estimator> make_cubed(const Surface& surface, double radius, Sum
                                       std::span<const std::array<int, 3>> voxels, unsigned threads);
 std::unique_ptr<Estimator> make_gaussian(const Surface& surface, double radius, Summation summation,
                                          std::span<const std::array<int, 3>> voxels, unsigned threads);
-std::unique_ptr<Estimator> make_covariance(const Surface& surface, double radius, unsigned threads);
-std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius, unsigned threads);
+std::unique_ptr<Estimator> make_covariance(const Surface& surface, double radius, Summation summation,
+                                           std::span<const std::array<int, 3>> voxels, unsigned threads);
+std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius, Summation summation,
+                                    std::span<const std::array<int, 3>> voxels, unsigned threads);
 std::unique_ptr<Estimator> make_default(const Surface& surface, double radius, Summation summation,
                                         std::span<const std::array<int, 3>> voxels, unsigned threads);
 
@@ -80,9 +82,9 @@ std::unique_ptr<Estimator> make_estimator(const Surface& surface, const NormalOp
     case NormalMethod::gaussian:
       return make_gaussian(surface, radius, options.summation, voxels, options.threads);
     case NormalMethod::covariance:
-      return make_covariance(surface, radius, options.threads);
+      return make_covariance(surface, radius, options.summation, voxels, options.threads);
     case NormalMethod::pca:
-      return make_pca(surface, radius, options.threads);
+      return make_pca(surface, radius, options.summation, voxels, options.threads);
   }
   return nullptr;
 }
@@ -125,6 +127,14 @@ std::size_t ball_offset_count(double radius, std::array<int, 3> limit) {
       if (half >= 0) count += static_cast<std::size_t>(2 * half + 1) - (dy == 0 && dz == 0 ? 1 : 0);
     }
   return count;
+}
+
+std::size_t ball_row_count(double radius) {
+  const int reach = static_cast<int>(std::floor(radius));
+  std::size_t rows = 0;
+  for (int dz = -reach; dz <= reach; ++dz)
+    for (int dy = -reach; dy <= reach; ++dy) rows += dy * dy + dz * dz <= radius * radius;
+  return rows;
 }
 
 Vec3 prefer_sky(Vec3 n) {

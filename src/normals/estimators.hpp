@@ -71,6 +71,8 @@ std::vector<BallOffset> ball_offsets(double radius);
 std::vector<BallOffset> ball_offsets(double radius, std::array<int, 3> limit);
 // How many offsets that is, without listing them.
 std::size_t ball_offset_count(double radius, std::array<int, 3> limit);
+// Rows (dy, dz) of the ball of `radius`: the ones BallRows and BallOutside visit.
+std::size_t ball_row_count(double radius);
 
 inline bool in_grid(const Surface& s, int x, int y, int z) {
   return x >= 0 && y >= 0 && z >= 0 && x < s.nx() && y < s.ny() && z < s.nz();

@@ -23,12 +23,13 @@ bool KernelSums::available() {
 
 double KernelSums::cost_ns(std::array<int, 3> n, std::array<int, 3> reach, std::size_t kernels) {
 #if VOXNORM_HAVE_FFTW
-  // As `tangent`'s model (measured there): 0.3 ns per N·log2(N) of one transform of the padded
-  // grid; the field's transform about half of one, each kernel's spectrum (set_symmetric) and its
-  // correlation about half of one each; 3 ms of planning and allocation.
+  // As `tangent`'s model: 0.3 ns per N·log2(N) of one transform of the padded grid; measured on
+  // ta_omcv at r = 100 (160 × 60 × 75, 4.2 ms such a transform), the field's transform costs
+  // about 0.7 of one, each kernel's spectrum (set_symmetric) and correlation together 1.3; and
+  // 3 ms of planning and allocation.
   const auto L = FieldCorrelator::padded_size(n, reach);
   const double cells = double(L[0]) * L[1] * L[2];
-  return (0.5 + double(kernels)) * cells * std::log2(std::max(cells, 2.0)) * 0.3 + 3e6;
+  return (0.7 + 1.3 * double(kernels)) * cells * std::log2(std::max(cells, 2.0)) * 0.3 + 3e6;
 #else
   (void)n, (void)reach, (void)kernels;
   return std::numeric_limits<double>::infinity();

@@ -1,9 +1,13 @@
 // `pca`: the plane fitted to the centres of the nearby surface voxels (as point-cloud tools do:
 // smallest eigenvector of their covariance), oriented toward the outside. Uses the voxels with an
 // outside face, so the fitted points lie on one sheet. Those voxels are kept as bit rows, and the
-// ball's come a row at a time (BallRows).
+// ball's come a row at a time (BallRows); for balls whose rows cost more, the moments and the
+// orientation's sums of all voxels come at once by FFT (BallMomentSums, the same integer
+// moments), whichever a cost model finds cheaper.
+#include <mutex>
 #include <optional>
 
+#include "ball_moment_sums.hpp"
 #include "ball_rows.hpp"
 #include "bit_rows.hpp"
 #include "estimators.hpp"
@@ -12,10 +16,33 @@
 namespace voxnorm::detail {
 namespace {
 
+// Cost on one core, measured on this machine (ta_omcv): a ball row of the bit-row path about
+// 17 ns, a cell of the cell-by-cell path about 3 ns.
+constexpr double row_ns = 17, cell_ns = 3;
+
 class PcaEstimator : public Estimator {
  public:
-  PcaEstimator(const Surface& surface, double radius, unsigned threads)
-      : surface_(surface), ball_(ball_offsets(radius)), rows_(radius, true) {
+  PcaEstimator(const Surface& surface, double radius, Summation summation,
+               std::span<const std::array<int, 3>> voxels, unsigned threads)
+      : surface_(surface), radius_(radius), rows_(radius, true) {
+    bool fft = summation == Summation::fft;
+    if (summation == Summation::automatic) {
+      const int limit = std::max({surface.nx(), surface.ny(), surface.nz()}) - 1;
+      const double per_voxel = rows_.usable()
+                                   ? ball_row_count(radius) * row_ns
+                                   : 2.0 * ball_offset_count(radius, {limit, limit, limit}) * cell_ns;
+      fft = double(voxels.size()) * per_voxel > BallMomentSums::cost_ns(surface, radius);
+    }
+    if (fft && KernelSums::available() && !voxels.empty()) {
+      std::vector<double> exposed(static_cast<std::size_t>(surface.nx()) * surface.ny() * surface.nz(), 0.0);
+      for (int z = 0; z < surface.nz(); ++z)
+        for (int y = 0; y < surface.ny(); ++y)
+          for (int x = 0; x < surface.nx(); ++x)
+            if (face_exposed(x, y, z))
+              exposed[static_cast<std::size_t>(x) + static_cast<std::size_t>(surface.nx()) *
+                                                        (y + static_cast<std::size_t>(surface.ny()) * z)] = 1;
+      fft_.emplace(surface, radius, exposed, voxels, threads);
+    }
     if (!rows_.usable()) return;  // a ball beyond one window: cell by cell
     occupancy_.emplace(surface, threads);
     outside_.emplace(*occupancy_, surface, std::max(radius, min_orientation_radius));
@@ -32,7 +59,13 @@ class PcaEstimator : public Estimator {
 
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
     OffsetMoments m;
+    if (fft_ && fft_->moments(x, y, z, m)) {  // the same integers as summed below
+      if (m.count < 3) return local_mass_fallback(surface_, x, y, z);
+      if (const auto n = fft_->orient(x, y, z, smallest_eigenvector(m.covariance()))) return *n;
+    }
+    m = OffsetMoments{};
     if (!outside_) {
+      std::call_once(ball_listed_, [this] { ball_ = ball_offsets(radius_); });
       if (face_exposed(x, y, z)) m.add(0, 0, 0);
       for (const BallOffset& o : ball_)
         if (in_grid(surface_, x + o.dx, y + o.dy, z + o.dz) && face_exposed(x + o.dx, y + o.dy, z + o.dz))
@@ -65,17 +98,21 @@ class PcaEstimator : public Estimator {
     return false;
   }
   const Surface& surface_;
-  std::vector<BallOffset> ball_;
-  const BallRows rows_;  // the ball's cells (the voxel's own included), from exposed_
+  double radius_;
+  mutable std::once_flag ball_listed_;
+  mutable std::vector<BallOffset> ball_;  // the cell-by-cell path's ball, listed when first needed
+  const BallRows rows_;                   // the ball's cells (the voxel's own included), from exposed_
   std::optional<OccupancyBits> occupancy_;
   std::optional<BallOutside> outside_;  // the ball's outside cells (empty beyond max_reach)
   BitRows exposed_;                     // the face-exposed voxels
+  std::optional<BallMomentSums> fft_;   // the FFT path's sums (when it is the cheaper)
 };
 
 }  // namespace
 
-std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius, unsigned threads) {
-  return std::make_unique<PcaEstimator>(surface, radius, threads);
+std::unique_ptr<Estimator> make_pca(const Surface& surface, double radius, Summation summation,
+                                    std::span<const std::array<int, 3>> voxels, unsigned threads) {
+  return std::make_unique<PcaEstimator>(surface, radius, summation, voxels, threads);
 }
 
 }  // namespace voxnorm::detail

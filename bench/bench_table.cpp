@@ -277,7 +277,7 @@ int main(int argc, char** argv) {
         if (wanted(stem, normal_method_name(m)))
           report({stem, normal_method_name(m), 3.54, threads,
                   in_child(compute(*model, m, 3.54, threads), repeats, timeout)});
-    for (NormalMethod m : {NormalMethod::best, NormalMethod::tangent})
+    for (NormalMethod m : all_normal_methods())
       for (double r : radii) {
         if (r == 3.54 || !wanted(stem, normal_method_name(m))) continue;
         report(
@@ -303,7 +303,7 @@ int main(int argc, char** argv) {
   for (const std::string& model : models) {
     const auto loaded = load_shared_model(model);
     if (!loaded) continue;
-    for (NormalMethod m : {NormalMethod::best, NormalMethod::tangent}) {
+    for (NormalMethod m : all_normal_methods()) {
       if (!find(model, normal_method_name(m), 100, 2)) continue;
       const double r =
           paired_ratio(compute(*loaded, m, 3.54, 2), compute(*loaded, m, 100, 2), pairs, 4 * timeout);

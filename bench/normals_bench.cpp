@@ -9,7 +9,8 @@
 namespace voxnorm::bench {
 namespace {
 
-void run_case(benchmark::State& state, const Model& model, NormalMethod method, double radius, unsigned threads) {
+void run_case(benchmark::State& state, const Model& model, NormalMethod method, double radius,
+              unsigned threads) {
   NormalOptions options;
   options.method = method;
   options.radius = radius;
@@ -22,7 +23,8 @@ void run_case(benchmark::State& state, const Model& model, NormalMethod method, 
     surface = 0;
     for (Section& s : copy.sections) {
       const NormalTable* table = NormalTable::for_type(s.normal_type);
-      surface += recompute_section_normals(s, table ? *table : NormalTable::red_alert_2(), options, false).surface_voxels;
+      surface += recompute_section_normals(s, table ? *table : NormalTable::red_alert_2(), options, false)
+                     .surface_voxels;
     }
     benchmark::DoNotOptimize(copy);
     state.PauseTiming();
@@ -43,21 +45,21 @@ void register_all() {
     for (NormalMethod method : all_normal_methods())
       for (double r : radii)
         for (unsigned threads : {1u, 2u}) {
-          // Direct summation costs r³ per voxel: the largest radii only for the methods whose
-          // kernel is bounded (neighbors) or that are cheap enough to finish.
-          if (r > 10 && method != NormalMethod::neighbors) continue;
-          const std::string name = std::string(stem) + "/" + normal_method_name(method) + "/r" + std::to_string(r).substr(0, 4) +
-                                   "/threads:" + std::to_string(threads);
-          benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& st) { run_case(st, *shared, method, r, threads); })
-              ->Unit(benchmark::kMillisecond);
+          const std::string name = std::string(stem) + "/" + normal_method_name(method) + "/r" +
+                                   std::to_string(r).substr(0, 4) + "/threads:" + std::to_string(threads);
+          benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& st) {
+            run_case(st, *shared, method, r, threads);
+          })->Unit(benchmark::kMillisecond);
         }
   }
   for (double surface : {1e3, 1e4, 1e5, 1e6}) {
     auto model = std::make_shared<Model>(sphere_model(surface));
     for (unsigned threads : {1u, 2u}) {
-      const std::string name = "sphere" + std::to_string(static_cast<long>(surface)) + "/default/r3.54/threads:" + std::to_string(threads);
-      benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& st) { run_case(st, *model, NormalMethod::best, 3.54, threads); })
-          ->Unit(benchmark::kMillisecond);
+      const std::string name = "sphere" + std::to_string(static_cast<long>(surface)) +
+                               "/default/r3.54/threads:" + std::to_string(threads);
+      benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& st) {
+        run_case(st, *model, NormalMethod::best, 3.54, threads);
+      })->Unit(benchmark::kMillisecond);
     }
   }
 }

@@ -28,7 +28,6 @@ class BallMomentSums {
   BallMomentSums(const Surface& surface, double radius, const std::vector<double>& field,
                  std::span<const std::array<int, 3>> voxels, unsigned threads)
       : surface_(surface) {
-    const int n[3] = {surface.nx(), surface.ny(), surface.nz()};
     // Moments: 1, |d_a| (odd on a), d_a² and |d_a·d_b| (odd on a and b).
     const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
     {
@@ -82,11 +81,8 @@ class BallMomentSums {
         }
     direct_rounding_ =
         (double(terms) + 4) * std::numeric_limits<double>::epsilon() * (ball_abs_sum + ball_length_sum_);
-    std::vector<double> inside(static_cast<std::size_t>(n[0]) * n[1] * n[2], 0.0);
-    for (int z = 0; z < n[2]; ++z)
-      for (int y = 0; y < n[1]; ++y)
-        for (int x = 0; x < n[0]; ++x)
-          if (!surface.outside_cell(x, y, z)) inside[static_cast<std::size_t>(x + n[0] * (y + n[1] * z))] = 1;
+    const auto inside =
+        cell_field(surface, [&](int x, int y, int z) { return !surface.outside_cell(x, y, z); });
     orientation_sums_.emplace(surface, inside, reach, orientation, voxels, threads);
   }
 

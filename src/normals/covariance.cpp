@@ -32,13 +32,7 @@ class CovarianceEstimator : public Estimator {
       fft = double(voxels.size()) * per_voxel > BallMomentSums::cost_ns(surface, radius);
     }
     if (fft && KernelSums::available() && !voxels.empty()) {
-      std::vector<double> inside(static_cast<std::size_t>(surface.nx()) * surface.ny() * surface.nz(), 0.0);
-      for (int z = 0; z < surface.nz(); ++z)
-        for (int y = 0; y < surface.ny(); ++y)
-          for (int x = 0; x < surface.nx(); ++x)
-            if (surface.inside(x, y, z))
-              inside[static_cast<std::size_t>(x) + static_cast<std::size_t>(surface.nx()) *
-                                                       (y + static_cast<std::size_t>(surface.ny()) * z)] = 1;
+      const auto inside = cell_field(surface, [&](int x, int y, int z) { return surface.inside(x, y, z); });
       fft_.emplace(surface, radius, inside, voxels, threads);
     }
     if (rows_.usable()) outside_.emplace(bits_, surface, std::max(radius, min_orientation_radius));

@@ -57,11 +57,7 @@ class CubedEstimator : public Estimator {
             kernels[a + 3].octant[i] = d[a] * w;
           }
         }
-    std::vector<double> field(static_cast<std::size_t>(n[0]) * n[1] * n[2], 0.0);
-    for (int z = 0; z < n[2]; ++z)
-      for (int y = 0; y < n[1]; ++y)
-        for (int x = 0; x < n[0]; ++x)
-          if (surface.inside(x, y, z)) field[static_cast<std::size_t>(x + n[0] * (y + n[1] * z))] = 1;
+    const auto field = cell_field(surface, [&](int x, int y, int z) { return surface.inside(x, y, z); });
     sums_.emplace(surface, field, reach, kernels, voxels, threads);
   }
 

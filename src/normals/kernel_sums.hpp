@@ -18,6 +18,19 @@ struct SymmetricKernel {
   std::vector<double> octant;  // m for d ≥ 0: (reach_x + 1)·(reach_y + 1)·(reach_z + 1), x fastest
 };
 
+// A field for KernelSums: 1 at the cells where cell(x, y, z) holds, else 0.
+template <typename Predicate>
+std::vector<double> cell_field(const Surface& surface, Predicate cell) {
+  const std::size_t nx = static_cast<std::size_t>(surface.nx()), ny = static_cast<std::size_t>(surface.ny());
+  std::vector<double> field(nx * ny * static_cast<std::size_t>(surface.nz()), 0.0);
+  for (int z = 0; z < surface.nz(); ++z)
+    for (int y = 0; y < surface.ny(); ++y)
+      for (int x = 0; x < surface.nx(); ++x)
+        if (cell(x, y, z))
+          field[static_cast<std::size_t>(x) + nx * (static_cast<std::size_t>(y) + ny * z)] = 1;
+  return field;
+}
+
 class KernelSums {
  public:
   static bool available();

@@ -34,13 +34,7 @@ class PcaEstimator : public Estimator {
       fft = double(voxels.size()) * per_voxel > BallMomentSums::cost_ns(surface, radius);
     }
     if (fft && KernelSums::available() && !voxels.empty()) {
-      std::vector<double> exposed(static_cast<std::size_t>(surface.nx()) * surface.ny() * surface.nz(), 0.0);
-      for (int z = 0; z < surface.nz(); ++z)
-        for (int y = 0; y < surface.ny(); ++y)
-          for (int x = 0; x < surface.nx(); ++x)
-            if (face_exposed(x, y, z))
-              exposed[static_cast<std::size_t>(x) + static_cast<std::size_t>(surface.nx()) *
-                                                        (y + static_cast<std::size_t>(surface.ny()) * z)] = 1;
+      const auto exposed = cell_field(surface, [&](int x, int y, int z) { return face_exposed(x, y, z); });
       fft_.emplace(surface, radius, exposed, voxels, threads);
     }
     if (!rows_.usable()) return;  // a ball beyond one window: cell by cell

@@ -9,7 +9,7 @@ packages=(
   nlohmann-json3-dev        # --json output
   libeigen3-dev             # 3x3 symmetric eigenvectors (covariance, pca, default methods)
   libpng-dev                # PNG previews (voxnorm render)
-  libfftw3-dev              # tangent's FFT summation (optional: -DVOXNORM_WITH_FFTW=OFF; FFTW is GPL-2+)
+  libfftw3-dev              # the FFT summation at large radii (optional: -DVOXNORM_WITH_FFTW=OFF; FFTW is GPL-2+)
   clang libclang-rt-14-dev  # libFuzzer targets (scripts/fuzz.sh)
 )
 missing=()

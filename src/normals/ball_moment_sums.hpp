@@ -20,17 +20,31 @@ namespace voxnorm::detail {
 class BallMomentSums {
  public:
   // Moments of `field` (one value per cell, 0 or 1) over the ball of `radius` around each voxel
-  // (its centre included), and the outside sums of the orientation ball of the same radius
-  // (radius ≥ min_orientation_radius), for `voxels`, on `threads`.
-  // Moments of `field` (one value per cell, 0 or 1) over the ball of `radius` around each voxel
   // (its centre included), and the outside sums of the orientation ball of max(radius,
   // min_orientation_radius), for `voxels`, on `threads`.
   BallMomentSums(const Surface& surface, double radius, const std::vector<double>& field,
                  std::span<const std::array<int, 3>> voxels, unsigned threads)
       : surface_(surface) {
-    // Moments: 1, |d_a| (odd on a), d_a² and |d_a·d_b| (odd on a and b).
+    // Moments: 1, |d_a| (odd on a), d_a² and |d_a·d_b| (odd on a and b). When every ball holds
+    // the whole grid they are the field's global moments about the voxel: three sums for all.
     const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
-    {
+    if (covers_grid(surface, radius)) {
+      for (int z = 0; z < surface.nz(); ++z)
+        for (int y = 0; y < surface.ny(); ++y)
+          for (int x = 0; x < surface.nx(); ++x) {
+            if (field[static_cast<std::size_t>(x) + static_cast<std::size_t>(surface.nx()) *
+                                                        (y + static_cast<std::size_t>(surface.ny()) * z)] ==
+                0)
+              continue;
+            const double p[3] = {double(x), double(y), double(z)};
+            global_.count += 1;
+            for (std::size_t a = 0; a < 3; ++a) {
+              global_.first[a] += p[a];
+              for (std::size_t b = 0; b < 3; ++b) global_.second[3 * a + b] += p[a] * p[b];
+            }
+          }
+      global_moments_ = true;
+    } else {
       const auto reach = clipped_reach(surface, radius);
       std::vector<SymmetricKernel> moments(10);
       for (SymmetricKernel& k : moments) k.octant.assign(octant_cells(reach), 0.0);
@@ -89,6 +103,18 @@ class BallMomentSums {
   // The voxel's moments, as OffsetMoments would add them cell by cell; false when the voxel was
   // not among `voxels`, or the FFT's rounding could reach half an integer.
   bool moments(int x, int y, int z, OffsetMoments& m) const {
+    if (global_moments_) {  // Σ (p − c)(p − c)ᵀ = Σ p pᵀ − c (Σ p)ᵀ − (Σ p) cᵀ + n c cᵀ, in integers
+      const double c[3] = {double(x), double(y), double(z)};
+      const OffsetMoments& g = global_;
+      m.count = g.count;
+      for (std::size_t a = 0; a < 3; ++a) {
+        m.first[a] = g.first[a] - g.count * c[a];
+        for (std::size_t b = 0; b < 3; ++b)
+          m.second[3 * a + b] =
+              g.second[3 * a + b] - c[a] * g.first[b] - c[b] * g.first[a] + g.count * c[a] * c[b];
+      }
+      return true;
+    }
     const int slot = moment_sums_->slot(x, y, z);
     if (slot < 0 || !(moment_sums_->noise() < 0.25)) return false;
     auto sum = [&](std::size_t k) { return std::round(moment_sums_->sum(slot, k)); };
@@ -138,11 +164,16 @@ class BallMomentSums {
   // Estimated cost on one core, in nanoseconds.
   static double cost_ns(const Surface& surface, double radius) {
     const std::array<int, 3> n{surface.nx(), surface.ny(), surface.nz()};
-    return KernelSums::cost_ns(n, clipped_reach(surface, radius), 10) +
+    return (covers_grid(surface, radius) ? 0.0 : KernelSums::cost_ns(n, clipped_reach(surface, radius), 10)) +
            KernelSums::cost_ns(n, clipped_reach(surface, std::max(radius, min_orientation_radius)), 4);
   }
 
  private:
+  // Whether the ball of `radius` around any cell holds every cell of the grid.
+  static bool covers_grid(const Surface& surface, double radius) {
+    const double dx = surface.nx() - 1, dy = surface.ny() - 1, dz = surface.nz() - 1;
+    return dx * dx + dy * dy + dz * dz <= radius * radius;
+  }
   static std::array<int, 3> clipped_reach(const Surface& surface, double radius) {
     const int r = static_cast<int>(std::floor(radius));
     return {std::min(r, surface.nx() - 1), std::min(r, surface.ny() - 1), std::min(r, surface.nz() - 1)};
@@ -166,8 +197,10 @@ class BallMomentSums {
 
   const Surface& surface_;
   std::optional<KernelSums> moment_sums_, orientation_sums_;
-  double ball_length_sum_ = 0;  // Σ |d|/|d|⁴ over the orientation ball
-  double direct_rounding_ = 0;  // a bound on gather_outside's own rounding
+  bool global_moments_ = false;  // every ball holds the grid: the moments from global_
+  OffsetMoments global_;         // the field's count, Σ p and Σ p pᵀ over the grid
+  double ball_length_sum_ = 0;   // Σ |d|/|d|⁴ over the orientation ball
+  double direct_rounding_ = 0;   // a bound on gather_outside's own rounding
 };
 
 }  // namespace voxnorm::detail

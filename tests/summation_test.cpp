@@ -315,5 +315,57 @@ TEST(KernelSums, EveryMethodByFftGivesTheDirectNormals) {
   }
 }
 
+// KernelSums' sums equal the cell-by-cell sums within its rounding bound (noise()) and to 1e-4
+// relative, for kernels of every parity, with the reach clipped to the grid on some axes.
+TEST(KernelSums, SumsEqualTheCellByCellSumsWithinTheirBound) {
+  if (!detail::KernelSums::available()) GTEST_SKIP() << "built without FFTW (VOXNORM_WITH_FFTW)";
+  const VoxelGrid grid =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 8.2, (p[1] - 6.1) * 1.3, p[2] - 5.4) - 5.2; }, 17,
+               13, 11, [](int, int, int) { return std::uint8_t{1}; });
+  const Surface surface(grid, ShellPolicy::shell26);
+  const auto field =
+      detail::cell_field(surface, [&](int x, int y, int z) { return surface.inside(x, y, z); });
+  const std::array<int, 3> reach{9, 12, 10};  // y and z clipped to the grid (12 and 10 cells)
+  std::vector<detail::SymmetricKernel> kernels(8);
+  const int ox = reach[0] + 1, oy = reach[1] + 1, oz = reach[2] + 1;
+  for (int pattern = 0; pattern < 8; ++pattern) {
+    auto& k = kernels[static_cast<std::size_t>(pattern)];
+    k.odd = {(pattern & 1) != 0, (pattern & 2) != 0, (pattern & 4) != 0};
+    k.octant.resize(static_cast<std::size_t>(ox) * oy * oz);
+    for (int dz = 0; dz < oz; ++dz)
+      for (int dy = 0; dy < oy; ++dy)
+        for (int dx = 0; dx < ox; ++dx)
+          k.octant[static_cast<std::size_t>(dx + ox * (dy + oy * dz))] =
+              (1 + pattern) / (1.0 + dx * dx + 2 * dy * dy + 3 * dz * dz);
+  }
+  const auto& voxels = surface.shell();
+  const detail::KernelSums sums(surface, field, reach, kernels, voxels, 2);
+  for (std::size_t k = 0; k < kernels.size(); ++k) {
+    const auto& kernel = kernels[k];
+    double worst = 0, scale = 0;
+    for (const auto& v : voxels) {
+      double direct = 0;
+      for (int dz = -reach[2]; dz <= reach[2]; ++dz)
+        for (int dy = -reach[1]; dy <= reach[1]; ++dy)
+          for (int dx = -reach[0]; dx <= reach[0]; ++dx) {
+            const int x = v[0] + dx, y = v[1] + dy, z = v[2] + dz;
+            if (!detail::inside_cell(surface, x, y, z)) continue;
+            const int d[3] = {dx, dy, dz};
+            double sign = 1;
+            for (int a = 0; a < 3; ++a)
+              if (kernel.odd[static_cast<std::size_t>(a)]) sign *= (d[a] > 0) - (d[a] < 0);
+            direct += sign * kernel.octant[static_cast<std::size_t>(std::abs(dx) +
+                                                                    ox * (std::abs(dy) + oy * std::abs(dz)))];
+          }
+      const int slot = sums.slot(v[0], v[1], v[2]);
+      ASSERT_GE(slot, 0);
+      worst = std::max(worst, std::abs(sums.sum(slot, k) - direct));
+      scale = std::max(scale, std::abs(direct));
+    }
+    EXPECT_LE(worst, sums.noise()) << "kernel " << k;
+    EXPECT_LE(worst, 1e-4 * scale) << "kernel " << k;
+  }
+}
+
 }  // namespace
 }  // namespace voxnorm

@@ -79,4 +79,10 @@ std::vector<EvaluationRow> evaluate(const std::vector<TruthShape>& shapes,
                                     std::span<const NormalMethod> methods, double radius,
                                     ShellPolicy shell = ShellPolicy::shell26);
 
+namespace detail {
+// The truth of the ellipsoids and superellipsoids: the (unnormalized) outward normal of the
+// surface Σ|x_k/axes_k|ᵖ = 1 (p ≥ 2) at its point closest to q.
+Vec3 closest_point_normal(const Vec3& q, const Vec3& axes, double p);
+}  // namespace detail
+
 }  // namespace voxnorm

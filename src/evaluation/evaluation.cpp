@@ -9,7 +9,77 @@
 #include "voxnorm/shapes.hpp"
 
 namespace voxnorm {
+namespace detail {
+
+// The outward normal at the point of the surface Σ|x_k/a_k|ᵖ = 1 (p ≥ 2: an ellipsoid, or a
+// superellipsoid) closest to q. Newton's method on the closest-point conditions q − x = t·∇F(x),
+// F(x) = 1, from the radial projection of q, each step halved until the residual shrinks. (The
+// implicit gradient at q itself is the normal at the radial projection, which near a curved part
+// of an elongated shape is up to several degrees away from the closest point's.)
+Vec3 closest_point_normal(const Vec3& q, const Vec3& axes, double p) {
+  auto value = [&](const Vec3& x) {
+    double f = 0;
+    for (int k = 0; k < 3; ++k) f += std::pow(std::abs(x[k] / axes[k]), p);
+    return f;
+  };
+  auto gradient = [&](const Vec3& x) {
+    Vec3 g;
+    for (int k = 0; k < 3; ++k) {
+      const double u = x[k] / axes[k];
+      g[k] = p * (u < 0 ? -1 : 1) * std::pow(std::abs(u), p - 1) / axes[k];
+    }
+    return g;
+  };
+  const double f0 = value(q);
+  if (!(f0 > 0)) return {0, 0, 1};  // the centre: any direction
+  Vec3 x;
+  for (int k = 0; k < 3; ++k) x[k] = q[k] / std::pow(f0, 1 / p);
+  Vec3 g = gradient(x);
+  double t = 0;
+  {
+    double num = 0, den = 0;
+    for (int k = 0; k < 3; ++k) num += (q[k] - x[k]) * g[k], den += g[k] * g[k];
+    t = num / den;
+  }
+  auto residual = [&](const Vec3& y, double s, Vec3& r) {
+    const Vec3 gy = gradient(y);
+    double norm = 0;
+    for (int k = 0; k < 3; ++k) r[k] = y[k] + s * gy[k] - q[k], norm += r[k] * r[k];
+    const double c = value(y) - 1;
+    return norm + c * c;
+  };
+  Vec3 r;
+  double error = residual(x, t, r);
+  for (int iteration = 0; iteration < 100 && error > 1e-26; ++iteration) {
+    g = gradient(x);
+    const double c = value(x) - 1;
+    // J = [I + t·H, ∇F; ∇Fᵀ, 0] with H diagonal: the Schur complement gives dt, then dx.
+    Vec3 inverse;
+    double num = 0, den = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double u = x[k] / axes[k];
+      const double h = p * (p - 1) * std::pow(std::abs(u), p - 2) / (axes[k] * axes[k]);
+      inverse[k] = 1 / (1 + t * h);
+      num += g[k] * inverse[k] * r[k], den += g[k] * inverse[k] * g[k];
+    }
+    const double dt = (c - num) / den;
+    Vec3 dx;
+    for (int k = 0; k < 3; ++k) dx[k] = -inverse[k] * (r[k] + g[k] * dt);
+    bool better = false;
+    for (double step = 1; step > 1e-6 && !better; step /= 2) {
+      const Vec3 y{x[0] + step * dx[0], x[1] + step * dx[1], x[2] + step * dx[2]};
+      Vec3 ry;
+      const double e = residual(y, t + step * dt, ry);
+      if (e < error) x = y, t += step * dt, r = ry, error = e, better = true;
+    }
+    if (!better) break;
+  }
+  return gradient(x);
+}
+
+}  // namespace detail
 namespace {
+using detail::closest_point_normal;
 
 using Matrix = std::array<double, 9>;  // row-major rotation
 
@@ -124,9 +194,7 @@ std::vector<TruthShape> standard_shapes(bool fast) {
                                      q[2] * q[2] / (axes[2] * axes[2]));
           return (k - 1) * axes[2];
         },
-        [axes](const Vec3& q) {  // the implicit gradient at the voxel centre
-          return Vec3{q[0] / (axes[0] * axes[0]), q[1] / (axes[1] * axes[1]), q[2] / (axes[2] * axes[2])};
-        }));
+        [axes](const Vec3& q) { return closest_point_normal(q, axes, 2); }));
   }
   // 1-voxel plates (sign-agnostic): axis-aligned, so the digitization is one layer thick.
   {
@@ -237,14 +305,7 @@ std::vector<TruthShape> standard_shapes(bool fast) {
           // Scaled so that it is near a distance at the surface (the sign is what counts).
           return (std::pow(f, 1 / e.p) - 1) * std::min({e.axes[0], e.axes[1], e.axes[2]});
         },
-        [e](const Vec3& q) {  // the gradient of Σ|q_k/a_k|ᵖ
-          Vec3 g;
-          for (int k = 0; k < 3; ++k) {
-            const double u = q[k] / e.axes[k];
-            g[k] = (u < 0 ? -1 : 1) * std::pow(std::abs(u), e.p - 1) / e.axes[k];
-          }
-          return g;
-        }));
+        [e](const Vec3& q) { return closest_point_normal(q, e.axes, e.p); }));
   }
   // Tilted slabs: discs of radius 14 and thickness t at random tilts, scored on their two faces
   // (the rim, a sharp edge, is left out: voxels within 4 cells of it in the disc's plane).

@@ -45,7 +45,7 @@ class BallMomentSums {
           }
       global_moments_ = true;
     } else {
-      const auto reach = clipped_reach(surface, radius);
+      const auto reach = KernelSums::clipped_reach(surface, radius);
       std::vector<SymmetricKernel> moments(10);
       for (SymmetricKernel& k : moments) k.octant.assign(octant_cells(reach), 0.0);
       for (std::size_t a = 0; a < 3; ++a) {
@@ -66,7 +66,7 @@ class BallMomentSums {
     // Orientation: |d_a|·w (odd on a) and |d|·w, w = 1/|d|⁴ (gather_outside's weights), of the
     // inside cells (not outside: solid and enclosed).
     const double orientation_radius = std::max(radius, min_orientation_radius);
-    const auto reach = clipped_reach(surface, orientation_radius);
+    const auto reach = KernelSums::clipped_reach(surface, orientation_radius);
     std::vector<SymmetricKernel> orientation(4);
     for (SymmetricKernel& k : orientation) k.octant.assign(octant_cells(reach), 0.0);
     for (std::size_t a = 0; a < 3; ++a) orientation[a].odd[a] = true;
@@ -161,11 +161,25 @@ class BallMomentSums {
     return std::nullopt;
   }
 
-  // Estimated cost on one core, in nanoseconds.
-  static double cost_ns(const Surface& surface, double radius) {
+  // Whether `covariance` and `pca` should sum this way: asked to (`fft`), or, with `automatic`,
+  // cheaper than their direct sums for `voxels` voxels (a row of the ball at about 17 ns with the
+  // bit rows, measured on ta_omcv; beyond them a cell of the moments' and of the orientation's
+  // ball at about 3 ns each, cubed's walk, 4.6 ns a cell, doing more per cell). Never without FFTW.
+  static bool wanted(const Surface& surface, double radius, Summation summation, bool rows_usable,
+                     std::size_t voxels, unsigned threads) {
+    if (!KernelSums::available() || voxels == 0) return false;
+    if (summation != Summation::automatic) return summation == Summation::fft;
+    const int limit = std::max({surface.nx(), surface.ny(), surface.nz()}) - 1;
+    const double per_voxel = rows_usable ? double(ball_row_count(radius)) * 17
+                                         : 2.0 * double(ball_offset_count(radius, {limit, limit, limit})) * 3;
     const std::array<int, 3> n{surface.nx(), surface.ny(), surface.nz()};
-    return (covers_grid(surface, radius) ? 0.0 : KernelSums::cost_ns(n, clipped_reach(surface, radius), 10)) +
-           KernelSums::cost_ns(n, clipped_reach(surface, std::max(radius, min_orientation_radius)), 4);
+    const double fft =
+        (covers_grid(surface, radius)
+             ? 0.0
+             : KernelSums::cost_ns(n, KernelSums::clipped_reach(surface, radius), 10, threads)) +
+        KernelSums::cost_ns(n, KernelSums::clipped_reach(surface, std::max(radius, min_orientation_radius)),
+                            4, threads);
+    return double(voxels) * per_voxel > fft;
   }
 
  private:
@@ -173,10 +187,6 @@ class BallMomentSums {
   static bool covers_grid(const Surface& surface, double radius) {
     const double dx = surface.nx() - 1, dy = surface.ny() - 1, dz = surface.nz() - 1;
     return dx * dx + dy * dy + dz * dz <= radius * radius;
-  }
-  static std::array<int, 3> clipped_reach(const Surface& surface, double radius) {
-    const int r = static_cast<int>(std::floor(radius));
-    return {std::min(r, surface.nx() - 1), std::min(r, surface.ny() - 1), std::min(r, surface.nz() - 1)};
   }
   static std::size_t octant_cells(const std::array<int, 3>& reach) {
     return static_cast<std::size_t>(reach[0] + 1) * (reach[1] + 1) * (reach[2] + 1);

@@ -14,24 +14,12 @@
 namespace voxnorm::detail {
 namespace {
 
-// Cost on one core, measured on this machine (ta_omcv): a ball row of the bit-row path about
-// 17 ns, a cell of the cell-by-cell path about 3 ns.
-constexpr double row_ns = 17, cell_ns = 3;
-
 class CovarianceEstimator : public Estimator {
  public:
   CovarianceEstimator(const Surface& surface, double radius, Summation summation,
                       std::span<const std::array<int, 3>> voxels, unsigned threads)
       : surface_(surface), radius_(radius), bits_(surface, threads), rows_(radius, false) {
-    bool fft = summation == Summation::fft;
-    if (summation == Summation::automatic) {
-      const double per_voxel =
-          rows_.usable()
-              ? ball_row_count(radius) * row_ns
-              : 2.0 * ball_offset_count(radius, {radius_limit(), radius_limit(), radius_limit()}) * cell_ns;
-      fft = double(voxels.size()) * per_voxel > BallMomentSums::cost_ns(surface, radius);
-    }
-    if (fft && KernelSums::available() && !voxels.empty()) {
+    if (BallMomentSums::wanted(surface, radius, summation, rows_.usable(), voxels.size(), threads)) {
       const auto inside = cell_field(surface, [&](int x, int y, int z) { return surface.inside(x, y, z); });
       fft_.emplace(surface, radius, inside, voxels, threads);
     }
@@ -59,8 +47,6 @@ class CovarianceEstimator : public Estimator {
   }
 
  private:
-  int radius_limit() const { return std::max({surface_.nx(), surface_.ny(), surface_.nz()}) - 1; }
-
   const Surface& surface_;
   double radius_;
   mutable std::once_flag ball_listed_;

@@ -26,14 +26,12 @@ class CubedEstimator : public Estimator {
     // The ball without the offsets that reach beyond the grid from every cell (they never meet a
     // solid cell): the same sums, in the same order.
     const int n[3] = {surface.nx(), surface.ny(), surface.nz()};
-    const std::array<int, 3> reach{std::min(static_cast<int>(std::floor(radius)), n[0] - 1),
-                                   std::min(static_cast<int>(std::floor(radius)), n[1] - 1),
-                                   std::min(static_cast<int>(std::floor(radius)), n[2] - 1)};
+    const std::array<int, 3> reach = KernelSums::clipped_reach(surface, radius);
     reach_ = reach;
     bool fft = summation == Summation::fft;
     if (summation == Summation::automatic)
       fft = double(voxels.size()) * double(ball_offset_count(radius, reach)) * direct_ns_per_cell >
-            KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 6);
+            KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 6, threads);
     if (!fft || !KernelSums::available() || voxels.empty()) return;  // the ball is listed when first needed
     // The kernels' magnitudes on the octant: k_a (odd on a) for the sums, |k_a| for the magnitudes.
     std::vector<SymmetricKernel> kernels(6);

@@ -8,10 +8,13 @@
 #endif
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <mutex>
 #include <new>
+#include <thread>
 
 #include "common/parallel.hpp"
 
@@ -65,6 +68,15 @@ std::array<int, 3> FieldCorrelator::padded_size(std::array<int, 3> n, std::array
   for (int a = 0; a < 3; ++a) size[a] = smooth_size(n[a] + reach[a]);
   while (size[0] % 2) size[0] = smooth_size(size[0] + 1);  // x, the real axis: even (FFTW's r2c is faster)
   return size;
+}
+
+double FieldCorrelator::cost_ns(std::array<int, 3> n, std::array<int, 3> reach, double transforms,
+                                unsigned threads) {
+  const auto L = padded_size(n, reach);
+  const double cells = double(L[0]) * L[1] * L[2];
+  const double workers = std::max(1u, threads == 0 ? std::thread::hardware_concurrency() : threads);
+  if (cells * 8 * (1 + 2 * workers) >= 2e9) return std::numeric_limits<double>::infinity();
+  return transforms * cells * std::log2(std::max(cells, 2.0)) * 0.3 + 3e6;
 }
 
 // The 3-D transforms as passes of 1-D transforms, in place. Layout: a real row holds 2·Hx doubles

@@ -38,6 +38,11 @@ class FieldCorrelator {
   FieldCorrelator& operator=(const FieldCorrelator&) = delete;
 
   static std::array<int, 3> padded_size(std::array<int, 3> n, std::array<int, 3> reach);
+  // Estimated cost on one core, in nanoseconds, of `transforms` transform-sized passes over the
+  // padded grid (0.3 ns per N·log2(N), N its cells, measured on this machine with `tangent` on
+  // ta_omcv and vengi_cc, r = 3.54 to 100), plus 3 ms of planning and allocation; infinite when
+  // the field's spectrum and two arrays per thread (8 bytes a cell each) would take 2 GB or more.
+  static double cost_ns(std::array<int, 3> n, std::array<int, 3> reach, double transforms, unsigned threads);
   std::array<int, 3> padded() const { return size_; }
 
   // A kernel's spectrum k̂ and the correlations with its images. Each thread has its own Work

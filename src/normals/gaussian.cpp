@@ -14,8 +14,9 @@
 namespace voxnorm::detail {
 namespace {
 
-// Measured on this machine (ta_omcv, one thread): the row sums cost about 3.4 ns a row of a
-// voxel's box, the cell-by-cell sum (beyond the rows' reach) about 3 ns a cell.
+// On this machine (ta_omcv, one thread): the row sums cost about 3.4 ns a row of a voxel's box
+// (measured); the cell-by-cell sum beyond the rows' reach is taken at 3 ns a cell (cubed's walk
+// measured 4.6 ns a cell, doing more per cell).
 constexpr double row_ns = 3.4, cell_ns = 3.0;
 
 class GaussianEstimator : public Estimator {
@@ -29,15 +30,14 @@ class GaussianEstimator : public Estimator {
     const DirectSums::Scale scale[] = {{reach_, &weights_}};
     sums_.emplace(bits_, surface, scale);
     const int n[3] = {surface.nx(), surface.ny(), surface.nz()};
-    const std::array<int, 3> reach{std::min(reach_, n[0] - 1), std::min(reach_, n[1] - 1),
-                                   std::min(reach_, n[2] - 1)};
+    const std::array<int, 3> reach = KernelSums::clipped_reach(surface, reach_);
     bool fft = summation == Summation::fft;
     if (summation == Summation::automatic) {
       const double side = 2.0 * reach_ + 1;
       const double direct =
           sums_->usable() ? side * side * row_ns
                           : double(2 * reach[0] + 1) * (2 * reach[1] + 1) * (2 * reach[2] + 1) * cell_ns;
-      fft = double(voxels.size()) * direct > KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 3);
+      fft = double(voxels.size()) * direct > KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 3, threads);
     }
     if (!fft || !KernelSums::available() || voxels.empty()) return;
     const int ox = reach[0] + 1, oy = reach[1] + 1, oz = reach[2] + 1;

@@ -21,19 +21,21 @@ bool KernelSums::available() {
 #endif
 }
 
-double KernelSums::cost_ns(std::array<int, 3> n, std::array<int, 3> reach, std::size_t kernels) {
+double KernelSums::cost_ns(std::array<int, 3> n, std::array<int, 3> reach, std::size_t kernels,
+                           unsigned threads) {
 #if VOXNORM_HAVE_FFTW
-  // As `tangent`'s model: 0.3 ns per N·log2(N) of one transform of the padded grid; measured on
-  // ta_omcv at r = 100 (160 × 60 × 75, 4.2 ms such a transform), the field's transform costs
-  // about 0.7 of one, each kernel's spectrum (set_symmetric) and correlation together 1.3; and
-  // 3 ms of planning and allocation.
-  const auto L = FieldCorrelator::padded_size(n, reach);
-  const double cells = double(L[0]) * L[1] * L[2];
-  return (0.7 + 1.3 * double(kernels)) * cells * std::log2(std::max(cells, 2.0)) * 0.3 + 3e6;
+  // Measured on ta_omcv at r = 100 (160 × 60 × 75, 4.2 ms a transform): the field's transform
+  // costs about 0.7 of one, each kernel's spectrum (set_symmetric) and correlation together 1.3.
+  return FieldCorrelator::cost_ns(n, reach, 0.7 + 1.3 * double(kernels), threads);
 #else
-  (void)n, (void)reach, (void)kernels;
+  (void)n, (void)reach, (void)kernels, (void)threads;
   return std::numeric_limits<double>::infinity();
 #endif
+}
+
+std::array<int, 3> KernelSums::clipped_reach(const Surface& surface, double radius) {
+  const int r = static_cast<int>(std::floor(radius));
+  return {std::min(r, surface.nx() - 1), std::min(r, surface.ny() - 1), std::min(r, surface.nz() - 1)};
 }
 
 KernelSums::KernelSums(const Surface& surface, const std::vector<double>& field, std::array<int, 3> reach,

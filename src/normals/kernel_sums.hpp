@@ -1,6 +1,7 @@
 // Sums of a field of the section's grid over every asked voxel's neighbourhood, weighed by
 // kernels of one parity on every axis, all at once by FFT correlation (FieldCorrelator): how
-// `cubed` and `gaussian` sum at large radii, in a time set by the grid and not by the radius.
+// `cubed`, `gaussian`, `covariance` and `pca` (BallMomentSums) sum at large radii, in a time set
+// by the grid and not by the radius.
 // Without FFTW (VOXNORM_WITH_FFTW=OFF) there is no such path: available() is false.
 #pragma once
 
@@ -51,8 +52,13 @@ class KernelSums {
   double noise() const { return noise_; }
 
   // Estimated cost on one core, in nanoseconds, of summing `kernels` kernels over a grid of `n`
-  // cells a side with half-widths `reach` (the padded grid's transforms, whatever the radius).
-  static double cost_ns(std::array<int, 3> n, std::array<int, 3> reach, std::size_t kernels);
+  // cells a side with half-widths `reach` on `threads` (the padded grid's transforms, whatever
+  // the radius; infinite without FFTW or beyond the memory limit of FieldCorrelator::cost_ns).
+  static double cost_ns(std::array<int, 3> n, std::array<int, 3> reach, std::size_t kernels,
+                        unsigned threads);
+
+  // ⌊radius⌋ on each axis, at most the grid's size − 1 there (offsets beyond never meet a cell).
+  static std::array<int, 3> clipped_reach(const Surface& surface, double radius);
 
  private:
   std::size_t cell(int x, int y, int z) const {

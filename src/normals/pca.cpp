@@ -16,24 +16,12 @@
 namespace voxnorm::detail {
 namespace {
 
-// Cost on one core, measured on this machine (ta_omcv): a ball row of the bit-row path about
-// 17 ns, a cell of the cell-by-cell path about 3 ns.
-constexpr double row_ns = 17, cell_ns = 3;
-
 class PcaEstimator : public Estimator {
  public:
   PcaEstimator(const Surface& surface, double radius, Summation summation,
                std::span<const std::array<int, 3>> voxels, unsigned threads)
       : surface_(surface), radius_(radius), rows_(radius, true) {
-    bool fft = summation == Summation::fft;
-    if (summation == Summation::automatic) {
-      const int limit = std::max({surface.nx(), surface.ny(), surface.nz()}) - 1;
-      const double per_voxel = rows_.usable()
-                                   ? ball_row_count(radius) * row_ns
-                                   : 2.0 * ball_offset_count(radius, {limit, limit, limit}) * cell_ns;
-      fft = double(voxels.size()) * per_voxel > BallMomentSums::cost_ns(surface, radius);
-    }
-    if (fft && KernelSums::available() && !voxels.empty()) {
+    if (BallMomentSums::wanted(surface, radius, summation, rows_.usable(), voxels.size(), threads)) {
       const auto exposed = cell_field(surface, [&](int x, int y, int z) { return face_exposed(x, y, z); });
       fft_.emplace(surface, radius, exposed, voxels, threads);
     }

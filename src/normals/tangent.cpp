@@ -65,14 +65,11 @@ bool ray_count_is_stable(const Surface& surface, int x, int y, int z, const Vec3
 }
 
 #if VOXNORM_HAVE_FFTW
-// Cost of each path on one core, in nanoseconds (measured on this machine: ta_omcv and vengi_cc,
-// r = 3.54 to 100): direct, per cell of each voxel's clipped ball box; FFT, per N·log2(N) of one
-// transform of the padded grid (N cells) times the transforms' count in such units, plus the
-// planning and allocation.
+// Cost of each path on one core (measured on this machine: ta_omcv and vengi_cc, r = 3.54 to
+// 100): direct, 2.8 ns per cell of each voxel's clipped ball box; FFT, FieldCorrelator::cost_ns
+// of this many transforms: the field ½, variation 3·(½ + ½), 3 axes · 3 · (1 + 2·½).
 constexpr double direct_ns_per_cell = 2.8;
-constexpr double fft_transforms = 21.5;  // the field ½, variation 3·(½ + ½), 3 axes · 3 · (1 + 2·½)
-constexpr double fft_ns_per_point = 0.3;
-constexpr double fft_fixed_ns = 3e6;
+constexpr double fft_transforms = 21.5;
 #endif
 
 }  // namespace
@@ -130,14 +127,8 @@ TangentPlaneEstimator::TangentPlaneEstimator(const Surface& surface, double radi
           box *= std::min(reach_[a], v[a]) + std::min(reach_[a], n[a] - 1 - v[a]) + 1;
         visits += box;
       }
-      const auto L = FieldCorrelator::padded_size({n[0], n[1], n[2]}, reach_);
-      const double cells = double(L[0]) * L[1] * L[2];
-      const double fft_cost =
-          fft_transforms * cells * std::log2(std::max(cells, 2.0)) * fft_ns_per_point + fft_fixed_ns;
-      // Peak: the field's spectrum and two arrays per thread (a little over 8 bytes per cell each).
-      const double memory =
-          cells * 8 * (1 + 2.0 * std::max(1u, threads == 0 ? std::thread::hardware_concurrency() : threads));
-      use_fft = visits * direct_ns_per_cell > fft_cost && memory < 2e9;
+      use_fft = visits * direct_ns_per_cell >
+                FieldCorrelator::cost_ns({n[0], n[1], n[2]}, reach_, fft_transforms, threads);
     }
 #endif
     if (use_fft) strategy_ = Summation::fft;

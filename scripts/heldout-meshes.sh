@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Accuracy on meshes the project was not developed on: 16 closed meshes from the CGAL example data
+# Accuracy on meshes the project was not developed on: 29 closed meshes from the CGAL example data
 # in Debian's libcgal-demo package (CC0, like ../shared/data/meshes), fetched with
 # `apt-get download` into a temporary folder (nothing is kept in the repository), voxelized at
 # 64 voxels like the shared ones, and scored by `voxnorm eval`.
@@ -8,7 +8,12 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 methods=${1:-default,cubed,gaussian,covariance}
-meshes=(anchor armadillo bull bunny00 camel cheese couplingdown dragknob elk femur hand homer joint pig star turbine)
+# The first 16 have been the held-out set since session 5; the 13 after them were added in
+# session 8 (the package's other closed meshes in plain OFF with a consistent outward winding:
+# cactus and dino are COFF, lion and mushroom score most voxels as flipped, so their triangles
+# face inward in places).
+meshes=(anchor armadillo bull bunny00 camel cheese couplingdown dragknob elk femur hand homer joint pig star turbine
+        3torus bear diplodocus double-torus-example eight handle helmet man oblong pinion spool triceratops tripod)
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"

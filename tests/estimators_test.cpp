@@ -94,20 +94,20 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
     EXPECT_LE(by_family[smooth].raw.mean, 1.5);
     EXPECT_LE(by_family[smooth].raw.p95, 4.0);
   }
-  // Ellipsoids miss the 1.5° / 4° against the closest surface point's normal (1.73 / 4.14,
-  // README; against the implicit gradient at the voxel centre, the truth until session 7, 1.41 /
-  // 3.43). Guarded at their level.
+  // Ellipsoids meet the 4° p95 but miss the 1.5° mean against the closest surface point's normal
+  // (1.60 / 3.94, README; 1.73 / 4.14 with the smoothing ball of min(r, 4) before session 8).
+  // Guarded at their level.
   ASSERT_TRUE(by_family.count("ellipsoid"));
-  EXPECT_LE(by_family["ellipsoid"].raw.mean, 1.85);
-  EXPECT_LE(by_family["ellipsoid"].raw.p95, 4.4);
+  EXPECT_LE(by_family["ellipsoid"].raw.mean, 1.7);
+  EXPECT_LE(by_family["ellipsoid"].raw.p95, 4.0);
   for (const auto& [family, r] : by_family) {
     SCOPED_TRACE(family);
     EXPECT_EQ(r.raw.flips, 0u);
     if (family == "cube-edge") continue;  // sharp edges have no target (reported apart)
-    // Superellipsoids and ellipsoids miss the 0.3° on RA2 (0.68 and 0.32, README): their curvature
-    // changes along the surface, and there the estimates are farther from the closest surface
-    // point's normal than from the implicit gradient at the voxel centre. Guarded at their level.
-    const double allowed = family == "superellipsoid" ? 0.75 : family == "ellipsoid" ? 0.38 : 0.3;
+    // Superellipsoids miss the 0.3° on RA2 (0.57, README): their curvature changes along the
+    // surface, and there the moments lean (by about σ² times the gradient of the mean curvature).
+    // Guarded at their level.
+    const double allowed = family == "superellipsoid" ? 0.65 : 0.3;
     EXPECT_LE(r.ra2.mean - r.ra2_floor, allowed);
     EXPECT_LE(r.ts.mean - r.ts_floor, allowed);
   }
@@ -116,7 +116,7 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
     ASSERT_TRUE(by_family.count(family)) << family;
   EXPECT_LE(by_family["capsule"].raw.mean, 1.5);
   EXPECT_LE(by_family["slab"].raw.mean, 1.5);
-  EXPECT_LE(by_family["superellipsoid"].raw.mean, 2.85);
+  EXPECT_LE(by_family["superellipsoid"].raw.mean, 2.65);
   EXPECT_LE(by_family["bowl"].raw.mean, 3.0);
   EXPECT_LE(by_family["plate"].raw.max, 1.0);
   EXPECT_EQ(by_family["cube-face"].raw.max, 0.0);

@@ -392,10 +392,9 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   std::vector<double> disagreement;
   const std::vector<Vec3> first = estimate_each(
       surface, whole_shell ? std::span<const std::array<int, 3>>(shell) : all, options, &disagreement);
-  // The smoothing ball stays small whatever the radius: the largest scale already averages over r,
-  // and the smoothing only has to even out the voxel noise between neighbours.
-  const detail::FeatureSmoothing smoothing(std::min(options.radius, detail::smoothing_radius),
-                                           detail::feature_angle_deg);
+  // The smoothing ball is the same whatever the radius: the largest scale already averages over
+  // r, and the smoothing only has to even out the voxel noise between neighbours.
+  const detail::FeatureSmoothing smoothing(detail::smoothing_radius, detail::feature_angle_deg);
   // Then the voxels next to an edge are refitted to the plane of their own face.
   std::vector<Vec3> normals(voxels.size());
   detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {

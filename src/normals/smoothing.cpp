@@ -1,6 +1,6 @@
 // Feature-preserving smoothing of the `default` normals: each shell voxel's normal becomes the
 // weighted mean of the normals of the shell voxels around it, where the weight falls with the
-// distance (a Gaussian of σ = ρ/2 inside a ball of radius ρ = min(r, 4)) and with the angle
+// distance (a Gaussian of σ = ρ/2 inside a ball of radius ρ = 4.5, whatever r) and with the angle
 // between the two normals (a Gaussian of that angle, σ = 20°). On a smooth surface the
 // neighbours agree and the mean averages out the voxel noise; across a sharp edge or between the
 // two sides of a thin part they disagree and do not mix, so edges stay sharp and thin parts keep

@@ -78,8 +78,14 @@ class ShellRows {
 
 // The angle (σ of its Gaussian weight) over which two neighbours' normals stop mixing.
 inline constexpr double feature_angle_deg = 20;
-// The largest ball the smoothing averages over (voxels).
-inline constexpr double smoothing_radius = 4.0;
+// The ball the smoothing averages over (voxels), whatever the moments' radius: the noise it
+// evens out is the voxels' own, set by the grid and not by r. Measured with `voxnorm eval` (the
+// shared meshes, and 29 held-out ones: scripts/heldout-meshes.sh and 13 more from the same
+// package), against the min(r, 4) it replaced: at r = 3.54 a ball of 4.5 lowers the mean RA2
+// excess on the held-out meshes 7.90 → 7.74 and 6.92 → 6.72, and on ellipsoids, superellipsoids,
+// slabs and spheres; at r = 1.7 it lowers every family and mesh (spheres 3.29° → 1.80°). Wider
+// balls help the meshes a little more but bend curved shapes (ellipsoids 1.60° → 1.74° at 5.5).
+inline constexpr double smoothing_radius = 4.5;
 
 class FeatureSmoothing {
  public:

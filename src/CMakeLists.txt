@@ -16,6 +16,7 @@ add_library(voxnorm STATIC
   normals/neighbors.cpp
   normals/cubed.cpp
   normals/kernel_sums.cpp
+  normals/separable_sums.cpp
   normals/gaussian.cpp
   normals/covariance.cpp
   normals/pca.cpp

@@ -8,6 +8,7 @@
 #include "normals/estimators.hpp"
 #include "normals/kernel_sums.hpp"
 #include "normals/occupancy_bits.hpp"
+#include "normals/separable_sums.hpp"
 #include "test_support.hpp"
 #include "voxnorm/normals.hpp"
 #include "voxnorm/shapes.hpp"
@@ -311,6 +312,82 @@ TEST(KernelSums, EveryMethodByFftGivesTheDirectNormals) {
           EXPECT_EQ(direct, fft) << normal_method_name(method) << " r " << radius;
           EXPECT_EQ(direct, automatic) << normal_method_name(method) << " r " << radius;
         }
+      }
+  }
+}
+
+// `gaussian`'s grid path (three passes of one-dimensional sums) gives the first moments of the
+// cell-by-cell sums within its rounding bound, on every voxel or a scattered few of them, on a
+// grid narrower than the reach on some axes; and the normals of the direct path on whole
+// shapes, at radii up to beyond the grid, on 1 and 2 threads; `automatic` too.
+TEST(SeparableSums, GaussianByGridGivesTheDirectSumsAndNormals) {
+  const auto solid = [](int, int, int) { return std::uint8_t{1}; };
+  const VoxelGrid lumpy =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 9.2, (p[1] - 5.1) * 1.4, p[2] - 6.4) - 4.9; }, 19,
+               11, 14, solid);
+  const Surface surface(lumpy, ShellPolicy::shell26);
+  const double sigma = 3.1;
+  const int reach = 9;  // beyond the grid's 11 cells along y
+  std::vector<double> weights;
+  for (int d = -reach; d <= reach; ++d) weights.push_back(std::exp(-d * d / (2 * sigma * sigma)));
+  std::vector<std::array<int, 3>> some;
+  for (std::size_t i = 0; i < surface.shell().size(); i += 7) some.push_back(surface.shell()[i]);
+  const std::vector<std::array<int, 3>>* lists[] = {&surface.shell(), &some};
+  for (const auto* voxels : lists)
+    for (unsigned threads : {1u, 2u}) {
+      const detail::SeparableFirstMoments sums(surface, weights, reach, *voxels, threads);
+      EXPECT_GT(sums.noise(), 0.0);
+      EXPECT_LT(sums.noise(), 1e-9);
+      double worst = 0;
+      for (std::size_t i = 0; i < voxels->size(); ++i) {
+        const auto& v = (*voxels)[i];
+        ASSERT_EQ(sums.slot(v[0], v[1], v[2]), static_cast<int>(i));
+        double direct[3] = {0, 0, 0};
+        for (int dz = -reach; dz <= reach; ++dz)
+          for (int dy = -reach; dy <= reach; ++dy)
+            for (int dx = -reach; dx <= reach; ++dx) {
+              if (!detail::inside_cell(surface, v[0] + dx, v[1] + dy, v[2] + dz)) continue;
+              const double w = weights[dx + reach] * weights[dy + reach] * weights[dz + reach];
+              direct[0] += dx * w, direct[1] += dy * w, direct[2] += dz * w;
+            }
+        for (std::size_t a = 0; a < 3; ++a)
+          worst = std::max(worst, std::abs(sums.first(static_cast<int>(i), a) - direct[a]));
+      }
+      EXPECT_LE(worst, sums.noise());
+    }
+  EXPECT_EQ(detail::SeparableFirstMoments(surface, weights, reach, some, 1).slot(-1, 0, 0), -1);
+
+  const VoxelGrid plate = digitize(
+      [](const Vec3& p) {
+        return std::max(std::abs(p[2] - 6.5) - 0.5, std::hypot(p[0] - 9, p[1] - 8) - 7.5);
+      },
+      18, 16, 13, solid);
+  const VoxelGrid ball =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 11.3, p[1] - 10.6, p[2] - 9.8) - 8.4; }, 23, 22,
+               21, solid);
+  for (const VoxelGrid* grid : {&ball, &plate, &lumpy}) {
+    const Surface s(*grid, ShellPolicy::shell26);
+    for (double radius : {1.7, 3.54, 9.0, 40.0})
+      for (unsigned threads : {1u, 2u}) {
+        NormalOptions o;
+        o.method = NormalMethod::gaussian;
+        o.radius = radius;
+        o.threads = threads;
+        o.summation = Summation::direct;
+        const auto direct = estimate_normals(s, s.shell(), o);
+        o.summation = Summation::grid;
+        const auto by_grid = estimate_normals(s, s.shell(), o);
+        o.summation = Summation::automatic;
+        const auto automatic = estimate_normals(s, s.shell(), o);
+        ASSERT_EQ(direct.size(), by_grid.size());
+        double worst = 0;  // |a − b| of unit vectors: the angle between them, in radians
+        for (std::size_t i = 0; i < direct.size(); ++i)
+          for (const auto* other : {&by_grid, &automatic}) {
+            const Vec3& a = direct[i];
+            const Vec3& b = (*other)[i];
+            worst = std::max(worst, std::hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]));
+          }
+        EXPECT_LT(worst, 1e-9) << "r " << radius << ", " << threads << " threads";
       }
   }
 }

@@ -185,9 +185,11 @@ void add_normals(CLI::App& app, int& exit_code) {
          "Voxels that receive normals: 26 = any of 26 neighbours outside (default), 6 = a face outside")
       ->check(CLI::IsMember({"6", "26"}))
       ->capture_default_str();
-  cmd->add_option("--summation", a->summation,
-                  "How sums are computed (same normals, different cost): auto picks the cheapest; direct per "
-                  "voxel; rows, grid (default method); fft (all but default and neighbors; builds with FFTW)")
+  cmd->add_option(
+         "--summation", a->summation,
+         "How sums are computed (same normals, different cost): auto picks the cheapest; direct per "
+         "voxel; rows (default method), grid (default and gaussian); fft (all but default and neighbors; "
+         "builds with FFTW)")
       ->check(CLI::IsMember({"auto", "direct", "rows", "grid", "fft"}))
       ->capture_default_str();
   cmd->add_flag("--only-missing", a->only_missing,

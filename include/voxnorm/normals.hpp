@@ -33,7 +33,9 @@ std::span<const NormalMethod> all_normal_methods();
 // rounding), only the cost differs. `direct`: per voxel over its whole neighbourhood (cost grows
 // as r³, bounded by the grid). `default` also has `rows` (every grid row smoothed once, the rows
 // of each neighbourhood folded: grows as r², bounded by the grid) and `grid` (the moments of the
-// whole grid with running sums: independent of r). `tangent`, `cubed`, `gaussian`, `covariance`
+// whole grid with running sums: independent of r); `gaussian` has `grid` too (its separable sums
+// for the whole grid in three passes of one-dimensional sums: bounded by the grid, not by r, and
+// in any build). `tangent`, `cubed`, `gaussian`, `covariance`
 // and `pca` also have `fft` (their sums for the whole grid as FFT convolutions: independent of r;
 // only in builds with FFTW, see summation_available, else direct). A method without the
 // requested way, and `automatic`, pick the cheapest by a cost model.

@@ -2,14 +2,16 @@
 // centre: −Σ_solid ∇G(c − p) ∝ −Σ d·exp(−|d|²/2σ²). σ = r / 2.36 (r = 3.54 gives σ = 1.5, the
 // sweet spot measured in normal-estimation.md §4.3), truncated at ⌊3σ⌋ cells on each axis (the
 // Gaussian is separable, so its sums come from rows of the occupancy bits: DirectSums). The sums
-// are correlations of the solid cells with fixed kernels (−d_a·w(d), odd on axis a), so at large
-// radii they come for all voxels at once by FFT instead (KernelSums: cost set by the grid, not by
-// the radius), whichever a cost model finds cheaper.
+// are correlations of the solid cells with fixed separable kernels (−d_a·w(d), odd on axis a), so
+// at large radii they come for all voxels at once instead, in a time set by the grid and not by
+// the radius: by three passes of one-dimensional sums (SeparableFirstMoments, `grid`), or by FFT
+// (KernelSums, `fft`), whichever a cost model finds cheapest.
 #include <optional>
 
 #include "direct_sums.hpp"
 #include "estimators.hpp"
 #include "kernel_sums.hpp"
+#include "separable_sums.hpp"
 
 namespace voxnorm::detail {
 namespace {
@@ -32,12 +34,21 @@ class GaussianEstimator : public Estimator {
     const int n[3] = {surface.nx(), surface.ny(), surface.nz()};
     const std::array<int, 3> reach = KernelSums::clipped_reach(surface, reach_);
     bool fft = summation == Summation::fft;
-    if (summation == Summation::automatic) {
+    bool grid = summation == Summation::grid;
+    if (summation == Summation::automatic && !voxels.empty()) {
       const double side = 2.0 * reach_ + 1;
       const double direct =
-          sums_->usable() ? side * side * row_ns
-                          : double(2 * reach[0] + 1) * (2 * reach[1] + 1) * (2 * reach[2] + 1) * cell_ns;
-      fft = double(voxels.size()) * direct > KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 3, threads);
+          double(voxels.size()) *
+          (sums_->usable() ? side * side * row_ns
+                           : double(2 * reach[0] + 1) * (2 * reach[1] + 1) * (2 * reach[2] + 1) * cell_ns);
+      const double by_grid = SeparableFirstMoments::cost_ns(surface, reach_, voxels.size(), threads);
+      const double by_fft = KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 3, threads);
+      grid = by_grid < std::min(direct, by_fft);
+      fft = !grid && by_fft < direct;
+    }
+    if (grid && !voxels.empty()) {
+      grid_.emplace(surface, weights_, reach_, voxels, threads);
+      return;
     }
     if (!fft || !KernelSums::available() || voxels.empty()) return;
     const int ox = reach[0] + 1, oy = reach[1] + 1, oz = reach[2] + 1;
@@ -59,6 +70,14 @@ class GaussianEstimator : public Estimator {
   }
 
   Vec3 normal_at(int x, int y, int z, Scratch&) const override {
+    if (grid_) {  // as the FFT's below, with the passes' rounding bound
+      if (const int slot = grid_->slot(x, y, z); slot >= 0) {
+        const Vec3 v{-grid_->first(slot, 0), -grid_->first(slot, 1), -grid_->first(slot, 2)};
+        const double length = std::sqrt(dot(v, v));
+        if (length > 8 * grid_->noise() && length > 1e-9)
+          return {v[0] / length, v[1] / length, v[2] / length};
+      }
+    }
     if (fft_) {
       // The FFT's sum, unless it may be too short to normalize within its rounding bound: then the
       // voxel is summed directly, so both ways give the same normals.
@@ -93,7 +112,8 @@ class GaussianEstimator : public Estimator {
   int reach_ = 0;
   std::vector<double> weights_;  // exp(−d²/2σ²) for d in [−reach, reach]
   std::optional<DirectSums> sums_;
-  std::optional<KernelSums> fft_;  // the FFT path's sums (when it is the cheaper)
+  std::optional<SeparableFirstMoments> grid_;  // the grid path's sums (when it is the cheapest)
+  std::optional<KernelSums> fft_;              // the FFT path's sums (when it is the cheapest)
 };
 
 }  // namespace

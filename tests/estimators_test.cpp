@@ -49,9 +49,9 @@ TEST(Estimators, DefaultOnSmoothShapes) {
   EXPECT_LE(thin_torus.mean, 3.0);
   EXPECT_EQ(thin_torus.flips, 0u);
   EXPECT_LE(stats_for(NormalMethod::best, "torus a6").mean, 2.0);
-  // The smallest ellipsoid's tips curve with radius 2.8; against the normal of the closest surface
-  // point `default` is 2.75° off there (1.73° over both ellipsoids, README). Guarded at its level.
-  EXPECT_LE(stats_for(NormalMethod::best, "ellipsoid 14").mean, 3.0);
+  // The smallest ellipsoid's tips curve with radius 2.8, and its curvature changes fast: 2.6°
+  // before the lean along the curvature's gradient was taken off (FeatureSmoothing), 1.5° since.
+  EXPECT_LE(stats_for(NormalMethod::best, "ellipsoid 14").mean, 2.0);
   const ErrorStats bowl = stats_for(NormalMethod::best, "bowl t3");
   EXPECT_LE(bowl.mean, 3.0);
   EXPECT_EQ(bowl.flips, 0u);
@@ -88,26 +88,20 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
   const std::vector<EvaluationRow> rows = evaluate(standard_shapes(false), best, 3.54);
   std::map<std::string, EvaluationRow> by_family;
   for (const EvaluationRow& r : rows) by_family[r.family] = r;
-  for (const char* smooth : {"sphere", "torus"}) {
+  for (const char* smooth : {"sphere", "torus", "ellipsoid"}) {
     SCOPED_TRACE(smooth);
     ASSERT_TRUE(by_family.count(smooth));
     EXPECT_LE(by_family[smooth].raw.mean, 1.5);
     EXPECT_LE(by_family[smooth].raw.p95, 4.0);
   }
-  // Ellipsoids meet the 4° p95 but miss the 1.5° mean against the closest surface point's normal
-  // (1.60 / 3.94, README; 1.73 / 4.14 with the smoothing ball of min(r, 4) before session 8).
-  // Guarded at their level.
-  ASSERT_TRUE(by_family.count("ellipsoid"));
-  EXPECT_LE(by_family["ellipsoid"].raw.mean, 1.7);
-  EXPECT_LE(by_family["ellipsoid"].raw.p95, 4.0);
   for (const auto& [family, r] : by_family) {
     SCOPED_TRACE(family);
     EXPECT_EQ(r.raw.flips, 0u);
     if (family == "cube-edge") continue;  // sharp edges have no target (reported apart)
-    // Superellipsoids miss the 0.3° on RA2 (0.57, README): their curvature changes along the
-    // surface, and there the moments lean (by about σ² times the gradient of the mean curvature).
-    // Guarded at their level.
-    const double allowed = family == "superellipsoid" ? 0.65 : 0.3;
+    // Superellipsoids miss the 0.3° on RA2 (0.34, README): their curvature changes fast along the
+    // surface, and there the lean taken off (σ² times the gradient of the mean curvature) is a
+    // first-order estimate. Guarded at their level.
+    const double allowed = family == "superellipsoid" ? 0.4 : 0.3;
     EXPECT_LE(r.ra2.mean - r.ra2_floor, allowed);
     EXPECT_LE(r.ts.mean - r.ts_floor, allowed);
   }
@@ -116,7 +110,7 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
     ASSERT_TRUE(by_family.count(family)) << family;
   EXPECT_LE(by_family["capsule"].raw.mean, 1.5);
   EXPECT_LE(by_family["slab"].raw.mean, 1.5);
-  EXPECT_LE(by_family["superellipsoid"].raw.mean, 2.65);
+  EXPECT_LE(by_family["superellipsoid"].raw.mean, 1.9);
   EXPECT_LE(by_family["bowl"].raw.mean, 3.0);
   EXPECT_LE(by_family["plate"].raw.max, 1.0);
   EXPECT_EQ(by_family["cube-face"].raw.max, 0.0);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "normals/estimators.hpp"
 #include "test_support.hpp"
 #include "voxnorm/evaluation.hpp"
 #include "voxnorm/shapes.hpp"
@@ -110,41 +111,111 @@ TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
           },
           19, 19, 13, [](int, int, int) { return std::uint8_t{1}; }),
   };
-  std::size_t near_edges = 0, compared = 0;
+  std::size_t near_edges = 0, compared = 0, moved = 0;
   for (const VoxelGrid& grid : shapes) {
     const Surface surface(grid, ShellPolicy::shell26);
     const detail::ShellRows rows(surface);
     const std::vector<Vec3> normals =
         estimate_normals(surface, surface.shell(), {.method = NormalMethod::gaussian});
-    for (const double radius : {3.54, 1.7, 4.0, 7.0}) {  // rows of up to 7, 3, 9 and 15 cells
-      using Extensions = detail::FeatureSmoothing::Extensions;
-      for (const Extensions extensions : {Extensions::avx, Extensions::popcount, Extensions::none}) {
-        const detail::FeatureSmoothing smoothing(radius, detail::feature_angle_deg, extensions);
-        for (std::size_t i = 0; i < normals.size(); ++i) {
-          const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;  // shares 0 to 1
-          detail::FeatureSmoothing::FaceSums a, b;
-          const Vec3 gathered = smoothing.smooth(rows, normals, i, disagreement, &a);
-          const Vec3 walked = smoothing.smooth_walk(rows, normals, i, disagreement, &b);
-          // |a − b| (acos would not resolve below 1e-8 rad).
-          ASSERT_LT(std::hypot(gathered[0] - walked[0], gathered[1] - walked[1], gathered[2] - walked[2]),
-                    1e-12)
-              << radius << " " << i;
-          ASSERT_EQ(smoothing.smooth(rows, normals, i, disagreement), gathered);
-          ASSERT_EQ(smoothing.near_edge(a), smoothing.near_edge(b));
-          ASSERT_EQ(a.smallest_dot, b.smallest_dot);
-          if (!smoothing.near_edge(a)) continue;
-          ++near_edges;
-          ASSERT_EQ(a.count, b.count);
-          ASSERT_NEAR(a.total, b.total, 1e-12 * b.total);
-          for (int k = 0; k < 3; ++k) ASSERT_NEAR(a.mean[k], b.mean[k], 1e-12 * b.total);
-          for (int k = 0; k < 6; ++k) ASSERT_NEAR(a.second[k], b.second[k], 1e-11 * b.total);
-          ++compared;
+    // Leans and curvatures of every kind: none, some 0 (not used), noisy, a slope along x.
+    std::vector<detail::FirstEstimate> estimates(normals.size());
+    for (std::size_t i = 0; i < normals.size(); ++i) {
+      estimates[i].lean = unit(rng) < 0.15 ? 0.0 : 1 + 2 * unit(rng);
+      estimates[i].curvature = 0.02 * surface.shell()[i][0] + 0.05 * unit(rng);
+    }
+    for (const double radius : {3.54, 1.7, 4.0, 7.0})  // rows of up to 7, 3, 9 and 15 cells
+      for (const bool leans : {false, true}) {
+        using Extensions = detail::FeatureSmoothing::Extensions;
+        for (const Extensions extensions : {Extensions::avx, Extensions::popcount, Extensions::none}) {
+          detail::FeatureSmoothing smoothing(radius, detail::feature_angle_deg, extensions);
+          const detail::FeatureSmoothing plain(radius, detail::feature_angle_deg, extensions);
+          if (leans) smoothing.correct_leans(&estimates);
+          for (std::size_t i = 0; i < normals.size(); ++i) {
+            const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;  // shares 0 to 1
+            detail::FeatureSmoothing::FaceSums a, b;
+            const Vec3 gathered = smoothing.smooth(rows, normals, i, disagreement, &a);
+            if (leans) {
+              const Vec3 unleaned = plain.smooth(rows, normals, i, disagreement);
+              moved += std::hypot(gathered[0] - unleaned[0], gathered[1] - unleaned[1],
+                                  gathered[2] - unleaned[2]) > 1e-6;
+            }
+            const Vec3 walked = smoothing.smooth_walk(rows, normals, i, disagreement, &b);
+            // |a − b| (acos would not resolve below 1e-8 rad).
+            ASSERT_LT(std::hypot(gathered[0] - walked[0], gathered[1] - walked[1], gathered[2] - walked[2]),
+                      1e-12)
+                << radius << " " << i;
+            ASSERT_EQ(smoothing.smooth(rows, normals, i, disagreement), gathered);
+            ASSERT_EQ(smoothing.near_edge(a), smoothing.near_edge(b));
+            ASSERT_EQ(a.smallest_dot, b.smallest_dot);
+            if (!smoothing.near_edge(a)) continue;
+            ++near_edges;
+            ASSERT_EQ(a.count, b.count);
+            ASSERT_NEAR(a.total, b.total, 1e-12 * b.total);
+            for (int k = 0; k < 3; ++k) ASSERT_NEAR(a.mean[k], b.mean[k], 1e-12 * b.total);
+            for (int k = 0; k < 6; ++k) ASSERT_NEAR(a.second[k], b.second[k], 1e-11 * b.total);
+            ++compared;
+          }
         }
       }
-    }
   }
   EXPECT_GT(near_edges, 1000u);
   EXPECT_EQ(compared, near_edges);
+  EXPECT_GT(moved, 1000u);  // the leans were taken off somewhere, by every way alike
+}
+
+// The lean taken off is FirstEstimate::lean times the slope of the curvature along the surface:
+// on a face whose (given) curvature grows along x by 0.01 a voxel with lean 2 turns by
+// atan(0.02) toward −x; where the curvature is constant up to noise it hardly turns; with lean 0
+// nothing changes; and across the edge the other faces' curvature does not count.
+TEST(FeatureSmoothing, TakesOffTheLeanAlongTheCurvatureGradient) {
+  constexpr int lo = 4, hi = 28;
+  const Surface surface(box(32, lo, hi), ShellPolicy::shell26);
+  const detail::ShellRows rows(surface);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const std::vector<Vec3> normals = noisy_face_normals(surface, lo, hi, 0.0, rng);
+  const auto& shell = surface.shell();
+  std::vector<detail::FirstEstimate> slope(shell.size()), noisy(shell.size()), none(shell.size());
+  for (std::size_t i = 0; i < shell.size(); ++i) {
+    // On the top face a slope along x; elsewhere a wild one, which must not leak across edges.
+    slope[i] = {.disagreement = 1,
+                .curvature = shell[i][2] == hi - 1 ? 0.01 * shell[i][0] : 0.5 * shell[i][1],
+                .lean = 2};
+    noisy[i] = {.disagreement = 1, .curvature = 0.1 + 0.05 * (unit(rng) - 0.5), .lean = 2};
+    none[i] = {.disagreement = 1, .curvature = slope[i].curvature, .lean = 0};
+  }
+  detail::FeatureSmoothing with_slope(4.0, detail::feature_angle_deg),
+      with_noise(4.0, detail::feature_angle_deg), without(4.0, detail::feature_angle_deg);
+  with_slope.correct_leans(&slope);
+  with_noise.correct_leans(&noisy);
+  without.correct_leans(&none);
+  const detail::FeatureSmoothing plain(4.0, detail::feature_angle_deg);
+  const double expected = std::atan(0.02) * 180 / M_PI;
+  double noise_turn = 0;
+  std::size_t checked = 0, near_edge = 0;
+  for (std::size_t i = 0; i < shell.size(); ++i) {
+    const auto& p = shell[i];
+    if (p[2] != hi - 1 || p[0] < lo + 5 || p[0] > hi - 6) continue;
+    if (p[1] == hi - 2) {  // next to the edge with the side face y = hi − 1 and its wild curvature
+      const Vec3 turned = with_slope.smooth(rows, normals, i, 1.0),
+                 unturned = plain.smooth(rows, normals, i, 1.0);
+      EXPECT_NEAR(angle_degrees(turned, unturned), expected, 0.05 * expected) << p[0];
+      EXPECT_LT(turned[0], unturned[0]);
+      ++near_edge;
+    }
+    // Away from the edges by more than the ball (their voxels would add to the plain smoothing).
+    if (p[1] < lo + 5 || p[1] > hi - 6) continue;
+    const Vec3 turned = with_slope.smooth(rows, normals, i, 1.0);
+    EXPECT_NEAR(angle_degrees(turned, {0, 0, 1}), expected, 0.01 * expected) << p[0] << " " << p[1];
+    EXPECT_LT(turned[0], 0.0);
+    EXPECT_NEAR(turned[1], 0.0, 1e-9);
+    noise_turn += angle_degrees(with_noise.smooth(rows, normals, i, 1.0), {0, 0, 1});
+    EXPECT_EQ(without.smooth(rows, normals, i, 1.0), plain.smooth(rows, normals, i, 1.0));
+    ++checked;
+  }
+  ASSERT_GT(checked, 100u);
+  EXPECT_EQ(near_edge, std::size_t{hi - lo - 10});
+  EXPECT_LT(noise_turn / checked, 0.1 * expected);
 }
 
 // Next to a cube's edge the moments lean toward it (16°, 7° and 4° at 1, 2 and 3 cells before the

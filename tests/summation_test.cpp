@@ -95,16 +95,19 @@ TEST(Summation, ColumnBatchesEqualOneVoxelAtATime) {
     const auto& shell = surface.shell();
     const auto estimator = detail::make_estimator(surface, options, shell);
     std::vector<Vec3> batched(shell.size());
-    std::vector<double> batched_disagreement(shell.size());
-    estimator->estimate_all(shell, batched.data(), batched_disagreement.data(), 2);
+    std::vector<detail::FirstEstimate> batched_estimates(shell.size());
+    estimator->estimate_all(shell, batched.data(), batched_estimates.data(), 2);
     detail::Scratch scratch;
     std::size_t checked = 0;
     for (std::size_t i = 0; i < shell.size(); ++i) {
       const auto& p = shell[i];
-      double disagreement = 0;
-      const Vec3 alone = estimator->normal_and_disagreement(p[0], p[1], p[2], scratch, &disagreement);
+      detail::FirstEstimate estimate;
+      const Vec3 alone = estimator->first_estimate(p[0], p[1], p[2], scratch, &estimate);
       ASSERT_EQ(batched[i], alone) << p[0] << " " << p[1] << " " << p[2] << " r " << radius;
-      ASSERT_EQ(batched_disagreement[i], disagreement) << p[0] << " " << p[1] << " " << p[2];
+      ASSERT_EQ(batched_estimates[i].disagreement, estimate.disagreement)
+          << p[0] << " " << p[1] << " " << p[2];
+      ASSERT_EQ(batched_estimates[i].curvature, estimate.curvature) << p[0] << " " << p[1] << " " << p[2];
+      ASSERT_EQ(batched_estimates[i].lean, estimate.lean) << p[0] << " " << p[1] << " " << p[2];
       ++checked;
     }
     EXPECT_GT(checked, 500u);

@@ -373,8 +373,7 @@ class MomentScale {
   // the scales of one voxel).
   Vec3 normal_from(const LocalMoments& m, int x, int y, int z, OutsideCells& outside, bool& gathered) const {
     const Vec3 moment{-m.first[0], -m.first[1], -m.first[2]};
-    const double reliability = std::sqrt(dot(moment, moment)) / flat_moment_;
-    const double blend = std::clamp((reliability - 0.2) / 0.4, 0.0, 1.0);
+    const double blend = first_moment_share(m);
     const Vec3 mass_normal = normalized_or_zero(moment);
     if (blend >= 1.0) return mass_normal;
     std::array<double, 9> covariance;
@@ -395,6 +394,21 @@ class MomentScale {
                      blend * mass_normal[2] + (1 - blend) * plane_normal[2]};
     const Vec3 n = normalized_or_zero(mixed);
     return n == Vec3{0, 0, 0} ? local_mass_fallback(surface_, x, y, z) : n;
+  }
+
+  // Whether the weight is a sampled Gaussian (σ below small_sigma), whose moments give the
+  // smoothed occupancy's derivatives exactly: ∇f = M1/σ², ∇²f = M2/σ⁴ − M0·I/σ².
+  bool gaussian() const { return boxes_.empty(); }
+  // The weights' sum over the whole neighbourhood (the mass of an all-solid one).
+  double full_mass() const {
+    double line = 0;
+    for (double w : weights_) line += w;
+    return line * line * line;
+  }
+  // The first moment's share in normal_from's blend.
+  double first_moment_share(const LocalMoments& m) const {
+    const double reliability = std::sqrt(dot(m.first, m.first)) / flat_moment_;
+    return std::clamp((reliability - 0.2) / 0.4, 0.0, 1.0);
   }
 
   LocalMoments moments(int x, int y, int z) const {
@@ -440,6 +454,7 @@ class MultiScaleEstimator : public Estimator {
       const double sigma = ratio == 1.0 ? largest : ratio * std::min(largest, default_radius / 2);
       scales_.push_back(
           std::make_unique<MomentScale>(surface, bits_, sigma, radius, summation, voxels, threads));
+      sigmas_.push_back(sigma);
       noise_deg.push_back(noise_at_sigma / (sigma * sigma));
     }
     for (std::size_t i = 0; i < scales_.size(); ++i)
@@ -454,26 +469,26 @@ class MultiScaleEstimator : public Estimator {
   }
 
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
-    double unused;
-    return normal_and_disagreement(x, y, z, scratch, &unused);
+    FirstEstimate unused;
+    return first_estimate(x, y, z, scratch, &unused);
   }
 
-  Vec3 normal_and_disagreement(int x, int y, int z, Scratch& scratch, double* disagreement) const override {
+  Vec3 first_estimate(int x, int y, int z, Scratch& scratch, FirstEstimate* estimate) const override {
     std::array<LocalMoments, 3> m;
     direct_moments(x, y, z, m);  // the directly summed scales, in one walk (the others on demand)
-    return finish(x, y, z, m, scratch, disagreement);
+    return finish(x, y, z, m, scratch, estimate);
   }
 
   // Column by column: the voxels of one column (x, y) share the planes of their neighbourhoods
   // (DirectSums::sum_column; on ta_omcv 3.9 planes a voxel instead of 11), the same numbers as
   // one by one. Each column's voxels are finished as soon as they are summed, so that nothing
   // larger than the normals goes through memory.
-  void estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* normals, double* disagreements,
+  void estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* normals, FirstEstimate* estimates,
                     unsigned threads) const override {
     const std::size_t nx = static_cast<std::size_t>(surface_.nx()), columns = nx * surface_.ny();
     if (direct_count_ == 0 || !fused_->usable() || voxels.empty() || columns == 0 ||
         voxels.size() >= std::numeric_limits<std::uint32_t>::max())
-      return Estimator::estimate_all(voxels, normals, disagreements, threads);
+      return Estimator::estimate_all(voxels, normals, estimates, threads);
     auto column = [nx](const std::array<int, 3>& v) {
       return static_cast<std::size_t>(v[0]) + nx * static_cast<std::size_t>(v[1]);
     };
@@ -502,9 +517,9 @@ class MultiScaleEstimator : public Estimator {
         for (std::size_t j = 0; j < ids.size(); ++j) {
           std::array<LocalMoments, 3> m;
           place_direct(sums.data() + j * direct_count_, m);
-          double disagreement;
-          normals[ids[j]] = finish(x, y, zs[j], m, scratch, &disagreement);
-          if (disagreements) disagreements[ids[j]] = disagreement;
+          FirstEstimate estimate;
+          normals[ids[j]] = finish(x, y, zs[j], m, scratch, &estimate);
+          if (estimates) estimates[ids[j]] = estimate;
         }
       }
     });
@@ -513,7 +528,7 @@ class MultiScaleEstimator : public Estimator {
  private:
   // The scale rule, from the moments of the directly summed scales (the others summed here).
   Vec3 finish(int x, int y, int z, std::array<LocalMoments, 3>& m, Scratch& scratch,
-              double* disagreement) const {
+              FirstEstimate* estimate) const {
     auto normal_of = [&](std::size_t k, bool& gathered) {
       const MomentScale& s = *scales_[k];
       if (s.strategy() != Summation::direct) m[k] = s.moments(x, y, z);
@@ -530,8 +545,45 @@ class MultiScaleEstimator : public Estimator {
       if (!agrees) break;
       chosen = k;
     }
-    *disagreement = 1 - dot(n[chosen], n[0]);
+    estimate->disagreement = 1 - dot(n[chosen], n[0]);
+    lean_terms(*scales_[chosen], sigmas_[chosen], m[chosen], estimate);
     return n[chosen];
+  }
+
+  // FirstEstimate's curvature and lean from the chosen scale's moments, where its weight is a
+  // Gaussian and its normal the first moment's alone (where the plane of the covariance enters,
+  // the level set is not the surface's: a thin part's two sides). The smoothed occupancy f has
+  // ∇f = M1/σ² and ∇²f = M2/σ⁴ − M0·I/σ²; the mean curvature of its level set through the voxel
+  // is −tr(P ∇²f P)/(2|∇f|), P the projection onto the plane normal to ∇f (> 0 where convex: f
+  // falls along the tangent plane). That level set lies d = (F/2 − M0)/|∇f| outside the surface
+  // (F: the mass of an all-solid neighbourhood; f falls through F/2 at the surface), where a
+  // curvature H becomes H/(1 + d·H): the surface's is taken back from it. The first moment's
+  // normal leans by σ²·∇H (FeatureSmoothing::correct_leans).
+  static void lean_terms(const MomentScale& scale, double sigma, const LocalMoments& m,
+                         FirstEstimate* estimate) {
+    estimate->curvature = estimate->lean = 0;
+    if (!scale.gaussian() || scale.first_moment_share(m) < 1) return;
+    const double s2 = sigma * sigma, s4 = s2 * s2;
+    const Vec3 gradient{m.first[0] / s2, m.first[1] / s2, m.first[2] / s2};
+    const double length = std::sqrt(dot(gradient, gradient));
+    if (!(length > 0)) return;
+    const Vec3 u{gradient[0] / length, gradient[1] / length, gradient[2] / length};
+    const int pairs[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
+    double hessian[3][3];
+    for (int k = 0; k < 6; ++k) {
+      const int a = pairs[k][0], b = pairs[k][1];
+      hessian[a][b] = hessian[b][a] = m.second[k] / s4 - (a == b ? m.mass / s2 : 0.0);
+    }
+    double along = 0;  // uᵀ ∇²f u
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) along += u[a] * hessian[a][b] * u[b];
+    const double trace = hessian[0][0] + hessian[1][1] + hessian[2][2];
+    const double level = -(trace - along) / (2 * length);
+    const double outside = (scale.full_mass() / 2 - m.mass) / length;
+    const double denominator = 1 - outside * level;
+    if (!(denominator > 0.2)) return;  // past the first-order picture: no lean taken off
+    estimate->curvature = level / denominator;
+    estimate->lean = s2;
   }
 
   // The directly summed scales' moments (direct_count_ of them, finest first) into their places.
@@ -563,6 +615,7 @@ class MultiScaleEstimator : public Estimator {
   std::optional<DirectSums> fused_;  // the directly summed scales together
   const Surface& surface_;
   std::array<std::array<double, 3>, 3> agreement_{};
+  std::vector<double> sigmas_;  // per scale, finest first
 };
 
 std::vector<std::array<double, 10>> default_scale_moments(const Surface& surface,

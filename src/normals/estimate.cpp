@@ -208,10 +208,6 @@ Vec3 orient_to_outside(const Surface& surface, const std::vector<BallOffset>& ba
 
 namespace {
 
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-
 // The common case of smallest_eigenvector without trigonometry: a positive semi-definite matrix
 // whose smallest eigenvalue stands well apart from the others (a planar neighbourhood), which is
 // what `default` and the refit meet most. The characteristic polynomial p(λ) = det(A − λI) is
@@ -334,14 +330,14 @@ Vec3 orient_by_counts(Vec3 n, int front, int back) {
   return n;
 }
 
-void Estimator::estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* normals, double* disagreements,
-                             unsigned threads) const {
+void Estimator::estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* normals,
+                             FirstEstimate* estimates, unsigned threads) const {
   parallel_for(voxels.size(), threads, 256, [&](std::size_t begin, std::size_t end) {
     Scratch scratch;  // one per thread: no allocation per voxel
     for (std::size_t i = begin; i < end; ++i) {
       const auto& v = voxels[i];
-      if (disagreements) {
-        normals[i] = normal_and_disagreement(v[0], v[1], v[2], scratch, &disagreements[i]);
+      if (estimates) {
+        normals[i] = first_estimate(v[0], v[1], v[2], scratch, &estimates[i]);
       } else {
         normals[i] = normal_at(v[0], v[1], v[2], scratch);
       }
@@ -354,12 +350,12 @@ void Estimator::estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* n
 namespace {
 
 std::vector<Vec3> estimate_each(const Surface& surface, std::span<const std::array<int, 3>> voxels,
-                                const NormalOptions& options, std::vector<double>* disagreements = nullptr) {
+                                const NormalOptions& options,
+                                std::vector<detail::FirstEstimate>* estimates = nullptr) {
   std::vector<Vec3> normals(voxels.size());
-  if (disagreements) disagreements->assign(voxels.size(), 0.0);
+  if (estimates) estimates->assign(voxels.size(), detail::FirstEstimate{});
   const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(surface, options, voxels);
-  estimator->estimate_all(voxels, normals.data(), disagreements ? disagreements->data() : nullptr,
-                          options.threads);
+  estimator->estimate_all(voxels, normals.data(), estimates ? estimates->data() : nullptr, options.threads);
   return normals;
 }
 
@@ -389,13 +385,16 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
         all.push_back(voxels[i]);
       }
   }
-  std::vector<double> disagreement;
+  std::vector<detail::FirstEstimate> estimates;
   const std::vector<Vec3> first = estimate_each(
-      surface, whole_shell ? std::span<const std::array<int, 3>>(shell) : all, options, &disagreement);
+      surface, whole_shell ? std::span<const std::array<int, 3>>(shell) : all, options, &estimates);
   // The smoothing ball is the same whatever the radius: the largest scale already averages over
   // r, and the smoothing only has to even out the voxel noise between neighbours.
-  const detail::FeatureSmoothing smoothing(detail::smoothing_radius, detail::feature_angle_deg);
-  // Then the voxels next to an edge are refitted to the plane of their own face.
+  detail::FeatureSmoothing smoothing(detail::smoothing_radius, detail::feature_angle_deg);
+  // Each shell voxel's normal is smoothed and its lean toward the curvature's gradient taken off
+  // (FeatureSmoothing::correct_leans); then the voxels next to an edge are refitted to the plane
+  // of their own face.
+  smoothing.correct_leans(&estimates);
   std::vector<Vec3> normals(voxels.size());
   detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::FaceSums face;
@@ -405,7 +404,7 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
         normals[i] = first[k];
         continue;
       }
-      const Vec3 smoothed = smoothing.smooth(rows, first, k, disagreement[k], &face);
+      const Vec3 smoothed = smoothing.smooth(rows, first, k, estimates[k].disagreement, &face);
       normals[i] = smoothing.near_edge(face) ? detail::refit_to_face(face, smoothed) : smoothed;
     }
   });

@@ -38,21 +38,32 @@ struct Scratch {
   OutsideCells outside;  // see gather_outside
 };
 
+// What `default`'s second stage (estimate.cpp) reads of a voxel's first estimate besides its
+// normal.
+struct FirstEstimate {
+  // 1 − cos between the normal and the estimate at the finest scale (0 for one-scale methods).
+  double disagreement = 0;
+  // The surface's mean curvature (1/voxels, > 0 where convex) from the smoothed occupancy around
+  // the voxel, and how far the normal leans per unit of that curvature's gradient along the
+  // surface (σ² where the normal is a Gaussian first moment's alone; 0: no lean to take off, and
+  // the curvature not to be used). See FeatureSmoothing::correct_leans.
+  double curvature = 0, lean = 0;
+};
+
 class Estimator {
  public:
   virtual ~Estimator() = default;
   // A unit outward normal for the solid voxel (x, y, z) of the surface's section.
   virtual Vec3 normal_at(int x, int y, int z, Scratch& scratch) const = 0;
-  // The normal and how far (1 − cos) it is from the estimate at a finer scale, for estimators
-  // that have one (0 when they do not).
-  virtual Vec3 normal_and_disagreement(int x, int y, int z, Scratch& scratch, double* disagreement) const {
-    *disagreement = 0;
+  // The normal and what else the estimator knows of it (FirstEstimate: all 0 by default).
+  virtual Vec3 first_estimate(int x, int y, int z, Scratch& scratch, FirstEstimate* estimate) const {
+    *estimate = FirstEstimate{};
     return normal_at(x, y, z, scratch);
   }
-  // The normals (and, with `disagreements`, the disagreements) of all `voxels` on `threads`:
-  // normal_and_disagreement for each, or whatever gives the same numbers faster.
-  virtual void estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* normals, double* disagreements,
-                            unsigned threads) const;
+  // The normals (and, with `estimates`, the rest of first_estimate) of all `voxels` on
+  // `threads`: first_estimate for each, or whatever gives the same numbers faster.
+  virtual void estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* normals,
+                            FirstEstimate* estimates, unsigned threads) const;
 };
 
 // `voxels`: the voxels that will be asked for (lets an estimator choose how to sum, and prepare).
@@ -88,6 +99,9 @@ inline Vec3 normalized_or_zero(const Vec3& v) {
   return {v[0] / n, v[1] / n, v[2] / n};
 }
 inline double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+inline Vec3 cross(const Vec3& a, const Vec3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
 
 // The tangent method's sums at one voxel: the per-axis variation Σ|k_a| over the shell cells of
 // the ball, and for one normal axis the quarter sums of k, split on the two locked axes a0 < a1:

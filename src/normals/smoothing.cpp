@@ -1,10 +1,11 @@
 // Feature-preserving smoothing of the `default` normals: each shell voxel's normal becomes the
 // weighted mean of the normals of the shell voxels around it, where the weight falls with the
-// distance (a Gaussian of σ = ρ/2 inside a ball of radius ρ = 4.5, whatever r) and with the angle
+// distance (a Gaussian of σ = ρ/2 inside a ball of radius ρ = 4, whatever r) and with the angle
 // between the two normals (a Gaussian of that angle, σ = 20°). On a smooth surface the
 // neighbours agree and the mean averages out the voxel noise; across a sharp edge or between the
 // two sides of a thin part they disagree and do not mix, so edges stay sharp and thin parts keep
-// their sides.
+// their sides. From the same neighbours the lean of the moments toward where the surface curves
+// more is taken off (correct_leans, lean_off).
 #include "smoothing.hpp"
 
 #include <algorithm>
@@ -113,7 +114,7 @@ template <bool Face, bool Popcount>
 Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
                                        double share, FaceSums* face) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
-  double agreements[Face ? gather_capacity + 16 : 1];
+  double agreements[gather_capacity + 16];
   const auto& p = rows.shell()[i];
   const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, Popcount>(rows, p, index, cell)
                                         : gather_neighbours<false, Popcount>(rows, p, index, cell);
@@ -126,7 +127,7 @@ Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, const std::vector<
   for (std::size_t e = 0; e < n; ++e) {
     const Vec3& other = normals[index[e]];
     const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
-    if constexpr (Face) agreements[e] = agreement;
+    agreements[e] = agreement;
     smallest_dot = std::min(smallest_dot, agreement > -0.5 ? agreement : 1.0);
     const double w = terms_[std::size_t{cell[e]} * terms_per_cell] * angular(1 - agreement);
     sum[0] += w * other[0], sum[1] += w * other[1], sum[2] += w * other[2];
@@ -161,7 +162,12 @@ Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, const std::vector<
     }
     *face = f;
   }
-  return unit_sum_or(sum, own);
+  const Vec3 smoothed = unit_sum_or(sum, own);
+  const double lean = lean_of(i, share);
+  if (lean == 0) return smoothed;
+  LeanSums lean_sums;
+  for (std::size_t e = 0; e < n; ++e) add_lean(lean_sums, index[e], cell[e], agreements[e]);
+  return lean_off(smoothed, own, lean_sums, lean);
 }
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -218,9 +224,12 @@ Vec3 FeatureSmoothing::smooth_walk(const ShellRows& rows, const std::vector<Vec3
   static_assert(terms_per_cell % 2 == 0);
   Double2 face_sums[terms_per_cell / 2] = {};  // total, mean, second as in FaceSums
   int face_count = 0;
+  const double lean = lean_of(i, share);
+  LeanSums lean_sums;
   auto visit = [&](std::size_t j, std::size_t cell, auto gather_face) {
     const Vec3& other = normals[j];
     const double agreement = own[0] * other[0] + own[1] * other[1] + own[2] * other[2];
+    if (lean != 0) add_lean(lean_sums, j, cell, agreement);
     if (agreement > -0.5) smallest_dot = std::min(smallest_dot, agreement);
     const double* terms = terms_.data() + cell * terms_per_cell;  // the cell's spatial weight first
     const double w = (cell == centre_ ? 1 : share) * terms[0] * angular(1 - agreement);
@@ -246,7 +255,67 @@ Vec3 FeatureSmoothing::smooth_walk(const ShellRows& rows, const std::vector<Vec3
   } else {
     for_neighbours(rows, p, [&](std::size_t j, std::size_t cell) { visit(j, cell, std::false_type{}); });
   }
-  return unit_sum_or(sum, own);
+  const Vec3 smoothed = unit_sum_or(sum, own);
+  return lean == 0 ? smoothed : lean_off(smoothed, own, lean_sums, lean);
+}
+
+void FeatureSmoothing::add_lean(LeanSums& sums, std::size_t j, std::size_t cell, double agreement) const {
+  const FirstEstimate& e = (*estimates_)[j];
+  const double take = e.lean != 0 && agreement >= cos_edge_ ? 1.0 : 0.0;  // a select, not a branch
+  const double* t = terms_.data() + cell * terms_per_cell;                // v, v·d, v·dᵢdⱼ
+  double* s = sums.s;
+  for (std::size_t k = 0; k < terms_per_cell; ++k) s[k] += take * t[k];
+  for (std::size_t k = 0; k < 4; ++k) s[10 + k] += take * t[k] * e.curvature;
+  s[14] += take * t[0] * e.curvature * e.curvature;
+  s[15] += take * t[0] * t[0];
+}
+
+double FeatureSmoothing::lean_of(std::size_t i, double share) const {
+  return estimates_ ? (*estimates_)[i].lean * share : 0.0;
+}
+
+Vec3 FeatureSmoothing::lean_off(const Vec3& smoothed, const Vec3& n, const LeanSums& sums,
+                                double lean) const {
+  const double* s = sums.s;
+  const double a0 = s[0];
+  if (!(a0 > 0)) return smoothed;
+  // A basis (e1, e2) of the tangent plane, and the sums in it: t = (e1·d, e2·d).
+  const Vec3 helper = std::abs(n[0]) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+  const Vec3 e1 = unit_sum_or(cross(helper, n), Vec3{0, 0, 1});
+  const Vec3 e2 = cross(n, e1);
+  const double second[3][3] = {{s[4], s[7], s[8]}, {s[7], s[5], s[9]}, {s[8], s[9], s[6]}};  // Σ v·d dᵀ
+  auto quadratic = [&](const Vec3& p, const Vec3& q) {
+    double sum = 0;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) sum += p[a] * second[a][b] * q[b];
+    return sum;
+  };
+  auto along = [](const Vec3& e, const double* v) { return e[0] * v[0] + e[1] * v[1] + e[2] * v[2]; };
+  // Normal equations of h ≈ h0 + g1·t1 + g2·t2, M x = r, solved by the inverse (cofactors).
+  const double m00 = a0, m01 = along(e1, s + 1), m02 = along(e2, s + 1);
+  const double m11 = quadratic(e1, e1), m12 = quadratic(e1, e2), m22 = quadratic(e2, e2);
+  const double r[3] = {s[10], along(e1, s + 11), along(e2, s + 11)};
+  const double c00 = m11 * m22 - m12 * m12, c01 = m02 * m12 - m01 * m22, c02 = m01 * m12 - m02 * m11;
+  const double c11 = m00 * m22 - m02 * m02, c12 = m01 * m02 - m00 * m12, c22 = m00 * m11 - m01 * m01;
+  const double det = m00 * c00 + m01 * c01 + m02 * c02;
+  // Too few or too collinear neighbours to tell a slope (det relative to the spread's scale).
+  if (!(det > 1e-9 * m00 * (m11 + m22) * (m11 + m22))) return smoothed;
+  const double inverse[3][3] = {{c00 / det, c01 / det, c02 / det},
+                                {c01 / det, c11 / det, c12 / det},
+                                {c02 / det, c12 / det, c22 / det}};
+  double x[3];
+  for (int a = 0; a < 3; ++a) x[a] = inverse[a][0] * r[0] + inverse[a][1] * r[1] + inverse[a][2] * r[2];
+  // The residual Σ v·(h − fit)² = Σ v·h² − xᵀ r (at the solution), and the variance of (g1, g2):
+  // residual per weight × the trace of their block of M⁻¹ × Σv²/Σv.
+  const double residual = s[14] - (x[0] * r[0] + x[1] * r[1] + x[2] * r[2]);
+  const double variance = std::max(0.0, residual / a0) * (inverse[1][1] + inverse[2][2]) * s[15] / a0;
+  const double gg = x[1] * x[1] + x[2] * x[2];
+  if (!(gg > variance)) return smoothed;
+  double f = lean * (1 - variance / gg);
+  const double turn = f * std::sqrt(gg);
+  if (turn > max_lean_turn) f *= max_lean_turn / turn;
+  const Vec3 g{x[1] * e1[0] + x[2] * e2[0], x[1] * e1[1] + x[2] * e2[1], x[1] * e1[2] + x[2] * e2[2]};
+  return unit_sum_or(Vec3{smoothed[0] - f * g[0], smoothed[1] - f * g[1], smoothed[2] - f * g[2]}, smoothed);
 }
 
 bool FeatureSmoothing::near_edge(const FaceSums& face) const { return face.smallest_dot < cos_edge_; }

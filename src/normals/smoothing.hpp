@@ -18,6 +18,8 @@
 
 namespace voxnorm::detail {
 
+struct FirstEstimate;
+
 // The surface's shell list seen by grid row (y, z): memory proportional to the shell and the
 // rows, not to the grid. Each row also holds its shell cells as bits, so that the shell voxels
 // of a short run of a row come out of one load, and their indices from a population count.
@@ -78,14 +80,15 @@ class ShellRows {
 
 // The angle (σ of its Gaussian weight) over which two neighbours' normals stop mixing.
 inline constexpr double feature_angle_deg = 20;
-// The ball the smoothing averages over (voxels), whatever the moments' radius: the noise it
-// evens out is the voxels' own, set by the grid and not by r. Measured with `voxnorm eval` (the
-// shared meshes, and 29 held-out ones: scripts/heldout-meshes.sh and 13 more from the same
-// package), against the min(r, 4) it replaced: at r = 3.54 a ball of 4.5 lowers the mean RA2
-// excess on the held-out meshes 7.90 → 7.74 and 6.92 → 6.72, and on ellipsoids, superellipsoids,
-// slabs and spheres; at r = 1.7 it lowers every family and mesh (spheres 3.29° → 1.80°). Wider
-// balls help the meshes a little more but bend curved shapes (ellipsoids 1.60° → 1.74° at 5.5).
-inline constexpr double smoothing_radius = 4.5;
+// The ball the smoothing averages over (voxels), and the lean fit with it, whatever the moments'
+// radius: the noise it evens out is the voxels' own, set by the grid and not by r (until session
+// 8 it was min(r, 4), so 3.54 at the default radius and 1.7 at the TS preset). Measured with
+// `voxnorm eval` on the shapes, the shared meshes and 29 held-out ones (scripts/heldout-meshes.sh),
+// with the lean taken off: 3.54 leaves more of the lean fit's noise (spheres 1.09°, against 0.97°
+// at 4); 4.5 takes about 20 % more time for much the same accuracy (spheres 0.86°, the held-out
+// meshes within 0.04°, but cow 10.00° against `cubed`'s 9.97°, 9.90° at 4); at r = 1.7 a ball of
+// 4 lowers every family and mesh (spheres 3.29° → 1.87°).
+inline constexpr double smoothing_radius = 4.0;
 
 class FeatureSmoothing {
  public:
@@ -126,6 +129,21 @@ class FeatureSmoothing {
   // Whether smooth() found an edge next to the voxel (its FaceSums are then gathered).
   bool near_edge(const FaceSums& face) const;
 
+  // With `estimates` (each shell voxel's, FirstEstimate), smooth() also takes off each normal's
+  // lean toward where the surface curves more. A moment of the occupancy weighted by a Gaussian
+  // of σ leans, to first order, by σ²·∇H: H the mean curvature, ∇H its gradient along the
+  // surface (measured on a digitized ellipsoid with exact sub-voxel occupancy, so without the
+  // voxel noise: 2.9° at σ = 1.77, 1.2° at σ = 1). ∇H is the slope of a plane fitted by weighted
+  // least squares to the curvatures of the ball's shell voxels whose normals are within
+  // feature_edge_deg of the voxel's (the same piece of surface), weighted by distance as the
+  // smoothing is, in the tangent plane; it is shrunk toward 0 by its own noise (from the fit's
+  // residual: g·max(0, 1 − var(g)/|g|²)), so that where the curvature is constant up to noise
+  // (spheres, cylinders, planes) nothing moves. The smoothed normal turns by FirstEstimate::lean
+  // × share() × the shrunk gradient, at most max_lean_turn. Voxels whose lean is 0 are neither
+  // corrected nor used.
+  void correct_leans(const std::vector<FirstEstimate>* estimates) { estimates_ = estimates; }
+  static constexpr double max_lean_turn = 0.2;  // radians
+
  private:
   double angular(double one_minus_cos) const;
   // The neighbours' say: where every scale gave the same normal (a flat face, away from its
@@ -160,6 +178,20 @@ class FeatureSmoothing {
 #endif
   VOXNORM_SMOOTHING_AVX_TARGET Vec3 smooth_avx(const ShellRows& rows, const std::vector<Vec3>& normals,
                                                std::size_t i, double share, FaceSums* face) const;
+  // The lean fit's sums over the neighbours that take part: Σ v·(1, d, d dᵀ), Σ v·h·(1, d), Σ v·h²
+  // and Σ v² (v the cell's spatial weight, h the neighbour's curvature), and adding one
+  // neighbour (the same operations in every way of smoothing: the same numbers).
+  // In one array: [0, 10) Σ take·terms_ (v, v·d, v·dᵢdⱼ), [10, 14) Σ (take·(v, v·d))·h,
+  // 14 Σ ((take·v)·h)·h, 15 Σ (take·v)·v, with take 1 for the neighbours that take part, else 0.
+  struct LeanSums {
+    alignas(32) double s[16] = {};
+  };
+  void add_lean(LeanSums& sums, std::size_t j, std::size_t cell, double agreement) const;
+  // The lean of shell voxel i to take off (0: none).
+  double lean_of(std::size_t i, double share) const;
+  // `smoothed` without the lean that the fit of `sums` around a voxel of normal `own` gives.
+  Vec3 lean_off(const Vec3& smoothed, const Vec3& own, const LeanSums& sums, double lean) const;
+  const std::vector<FirstEstimate>* estimates_ = nullptr;
   double radius_, angular_inverse_, full_share_disagreement_, cos_face_, cos_edge_;
   bool popcount_, avx_;  // POPCNT and AVX are there and may be used
   // The row offsets that meet the ball, in order (dz, then dy): for gather_neighbours.

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "estimators.hpp"
 #include "smoothing.hpp"
 #include "smoothing_gather.hpp"
 
@@ -41,6 +42,43 @@ __attribute__((target("avx"), noinline)) int face_sums_avx(const double* terms, 
   _mm256_store_pd(sums + 4, f1);
   _mm256_store_pd(sums + 8, f2);
   return count;
+}
+
+// FeatureSmoothing::add_lean for the n gathered neighbours, in their order: the same operations
+// on the same numbers (take·t as a mask, products in the same order), four terms a vector.
+__attribute__((target("avx"), noinline)) void lean_sums_avx(const double* terms, const std::uint32_t* cell,
+                                                            const std::uint32_t* index,
+                                                            const double* agreements,
+                                                            const FirstEstimate* estimates, std::size_t n,
+                                                            double cos_edge, double* out) {
+  __m256d f0 = _mm256_setzero_pd(), f1 = f0, f2 = f0, f3 = f0, f4 = f0, f5 = f0;
+  const __m256d threshold = _mm256_set1_pd(cos_edge), zero = _mm256_setzero_pd();
+  for (std::size_t e = 0; e < n; ++e) {
+    const FirstEstimate& est = estimates[index[e]];
+    const double* t = terms + std::size_t{cell[e]} * 10;
+    const __m256d take =
+        _mm256_and_pd(_mm256_cmp_pd(_mm256_broadcast_sd(agreements + e), threshold, _CMP_GE_OQ),
+                      _mm256_cmp_pd(_mm256_broadcast_sd(&est.lean), zero, _CMP_NEQ_UQ));
+    const __m256d h = _mm256_broadcast_sd(&est.curvature);
+    const __m256d raw = _mm256_loadu_pd(t);
+    const __m256d first = _mm256_and_pd(take, raw);  // take·(v, v·d)
+    f0 = _mm256_add_pd(f0, first);
+    f1 = _mm256_add_pd(f1, _mm256_and_pd(take, _mm256_loadu_pd(t + 4)));
+    f2 = _mm256_add_pd(f2, _mm256_and_pd(take, _mm256_loadu_pd(t + 8)));
+    const __m256d weighted = _mm256_mul_pd(first, h);  // (take·v)·h, ...
+    f3 = _mm256_add_pd(f3, weighted);
+    f4 = _mm256_add_pd(f4, _mm256_mul_pd(weighted, h));  // lane 0: ((take·v)·h)·h
+    f5 = _mm256_add_pd(f5, _mm256_mul_pd(first, raw));   // lane 0: (take·v)·v
+  }
+  alignas(32) double lanes[6][4];
+  _mm256_store_pd(lanes[0], f0);
+  _mm256_store_pd(lanes[1], f1);
+  _mm256_store_pd(lanes[2], f2);
+  _mm256_store_pd(lanes[3], f3);
+  _mm256_store_pd(lanes[4], f4);
+  _mm256_store_pd(lanes[5], f5);
+  for (int k = 0; k < 4; ++k) out[k] = lanes[0][k], out[4 + k] = lanes[1][k], out[10 + k] = lanes[3][k];
+  out[8] = lanes[2][0], out[9] = lanes[2][1], out[14] = lanes[4][0], out[15] = lanes[5][0];
 }
 
 }  // namespace
@@ -129,7 +167,12 @@ VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& 
     }
     *face = f;
   }
-  return unit_sum_or(sum, own);
+  const Vec3 smoothed = unit_sum_or(sum, own);
+  const double lean = lean_of(i, share);
+  if (lean == 0) return smoothed;
+  LeanSums lean_sums;
+  lean_sums_avx(terms, cell, index, agreements, estimates_->data(), n, cos_edge_, lean_sums.s);
+  return lean_off(smoothed, own, lean_sums, lean);
 }
 
 #else

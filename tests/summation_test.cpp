@@ -266,6 +266,30 @@ TEST(Orientation, TheAirAVoxelTouchesDecidesItsSide) {
   EXPECT_LT(detail::orient_by_outside(only_corner, sideways)[2], 0.0);
 }
 
+// The normals of `options` on `surface` summed each of the `ways` (into `normals`, when given),
+// and the largest |a − b| (of unit vectors: the angle between them, in radians) between the
+// first way's and any other's.
+double worst_between_summations(const Surface& surface, NormalOptions options,
+                                std::initializer_list<Summation> ways,
+                                std::vector<std::vector<Vec3>>* normals = nullptr) {
+  std::vector<std::vector<Vec3>> all;
+  for (Summation way : ways) {
+    options.summation = way;
+    all.push_back(estimate_normals(surface, surface.shell(), options));
+  }
+  double worst = 0;
+  for (std::size_t k = 1; k < all.size(); ++k) {
+    EXPECT_EQ(all[k].size(), all[0].size());
+    for (std::size_t i = 0; i < std::min(all[0].size(), all[k].size()); ++i) {
+      const Vec3& a = all[0][i];
+      const Vec3& b = all[k][i];
+      worst = std::max(worst, std::hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]));
+    }
+  }
+  if (normals) *normals = std::move(all);
+  return worst;
+}
+
 // `cubed` and `gaussian` summed for all voxels at once by FFT give the normals of their direct
 // sums (to rounding, and exactly where a decision lies within the FFT's rounding bound: those
 // voxels are summed directly), and `covariance` and `pca` exactly the same normals (their
@@ -292,24 +316,13 @@ TEST(KernelSums, EveryMethodByFftGivesTheDirectNormals) {
     for (NormalMethod method :
          {NormalMethod::cubed, NormalMethod::gaussian, NormalMethod::covariance, NormalMethod::pca})
       for (double radius : {3.54, 9.0, 40.0}) {
-        NormalOptions o;
-        o.method = method;
-        o.radius = radius;
-        o.threads = 2;
-        o.summation = Summation::direct;
-        const auto direct = estimate_normals(surface, surface.shell(), o);
-        o.summation = Summation::fft;
-        const auto fft = estimate_normals(surface, surface.shell(), o);
-        o.summation = Summation::automatic;
-        const auto automatic = estimate_normals(surface, surface.shell(), o);
-        ASSERT_EQ(direct.size(), fft.size());
-        double worst = 0;  // |a − b| of unit vectors: the angle between them, in radians
-        for (std::size_t i = 0; i < direct.size(); ++i)
-          for (const auto* other : {&fft, &automatic}) {
-            const Vec3& a = direct[i];
-            const Vec3& b = (*other)[i];
-            worst = std::max(worst, std::hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]));
-          }
+        std::vector<std::vector<Vec3>> by_way;
+        const double worst =
+            worst_between_summations(surface, {.method = method, .radius = radius, .threads = 2},
+                                     {Summation::direct, Summation::fft, Summation::automatic}, &by_way);
+        const auto& direct = by_way[0];
+        const auto& fft = by_way[1];
+        const auto& automatic = by_way[2];
         EXPECT_LT(worst, 1e-9) << normal_method_name(method) << " r " << radius;
         if (method == NormalMethod::covariance || method == NormalMethod::pca) {
           EXPECT_EQ(direct, fft) << normal_method_name(method) << " r " << radius;
@@ -372,24 +385,9 @@ TEST(SeparableSums, GaussianByGridGivesTheDirectSumsAndNormals) {
     const Surface s(*grid, ShellPolicy::shell26);
     for (double radius : {1.7, 3.54, 9.0, 40.0})
       for (unsigned threads : {1u, 2u}) {
-        NormalOptions o;
-        o.method = NormalMethod::gaussian;
-        o.radius = radius;
-        o.threads = threads;
-        o.summation = Summation::direct;
-        const auto direct = estimate_normals(s, s.shell(), o);
-        o.summation = Summation::grid;
-        const auto by_grid = estimate_normals(s, s.shell(), o);
-        o.summation = Summation::automatic;
-        const auto automatic = estimate_normals(s, s.shell(), o);
-        ASSERT_EQ(direct.size(), by_grid.size());
-        double worst = 0;  // |a − b| of unit vectors: the angle between them, in radians
-        for (std::size_t i = 0; i < direct.size(); ++i)
-          for (const auto* other : {&by_grid, &automatic}) {
-            const Vec3& a = direct[i];
-            const Vec3& b = (*other)[i];
-            worst = std::max(worst, std::hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]));
-          }
+        const double worst = worst_between_summations(
+            s, {.method = NormalMethod::gaussian, .radius = radius, .threads = threads},
+            {Summation::direct, Summation::grid, Summation::automatic});
         EXPECT_LT(worst, 1e-9) << "r " << radius << ", " << threads << " threads";
       }
   }

@@ -455,6 +455,7 @@ class MultiScaleEstimator : public Estimator {
       scales_.push_back(
           std::make_unique<MomentScale>(surface, bits_, sigma, radius, summation, voxels, threads));
       sigmas_.push_back(sigma);
+      full_masses_.push_back(scales_.back()->full_mass());
       noise_deg.push_back(noise_at_sigma / (sigma * sigma));
     }
     for (std::size_t i = 0; i < scales_.size(); ++i)
@@ -546,7 +547,7 @@ class MultiScaleEstimator : public Estimator {
       chosen = k;
     }
     estimate->disagreement = 1 - dot(n[chosen], n[0]);
-    lean_terms(*scales_[chosen], sigmas_[chosen], m[chosen], estimate);
+    lean_terms(*scales_[chosen], sigmas_[chosen], full_masses_[chosen], m[chosen], estimate);
     return n[chosen];
   }
 
@@ -559,7 +560,7 @@ class MultiScaleEstimator : public Estimator {
   // (F: the mass of an all-solid neighbourhood; f falls through F/2 at the surface), where a
   // curvature H becomes H/(1 + d·H): the surface's is taken back from it. The first moment's
   // normal leans by σ²·∇H (FeatureSmoothing::correct_leans).
-  static void lean_terms(const MomentScale& scale, double sigma, const LocalMoments& m,
+  static void lean_terms(const MomentScale& scale, double sigma, double full_mass, const LocalMoments& m,
                          FirstEstimate* estimate) {
     estimate->curvature = estimate->lean = 0;
     if (!scale.gaussian() || scale.first_moment_share(m) < 1) return;
@@ -579,7 +580,7 @@ class MultiScaleEstimator : public Estimator {
       for (int b = 0; b < 3; ++b) along += u[a] * hessian[a][b] * u[b];
     const double trace = hessian[0][0] + hessian[1][1] + hessian[2][2];
     const double level = -(trace - along) / (2 * length);
-    const double outside = (scale.full_mass() / 2 - m.mass) / length;
+    const double outside = (full_mass / 2 - m.mass) / length;
     const double denominator = 1 - outside * level;
     if (!(denominator > 0.2)) return;  // past the first-order picture: no lean taken off
     estimate->curvature = level / denominator;
@@ -615,7 +616,7 @@ class MultiScaleEstimator : public Estimator {
   std::optional<DirectSums> fused_;  // the directly summed scales together
   const Surface& surface_;
   std::array<std::array<double, 3>, 3> agreement_{};
-  std::vector<double> sigmas_;  // per scale, finest first
+  std::vector<double> sigmas_, full_masses_;  // per scale, finest first: σ, MomentScale::full_mass
 };
 
 std::vector<std::array<double, 10>> default_scale_moments(const Surface& surface,

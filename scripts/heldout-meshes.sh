@@ -10,8 +10,9 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 methods=${1:-default,cubed,gaussian,covariance}
 # The first 16 have been the held-out set since session 5; the 13 after them were added in
 # session 8 (the package's other closed meshes in plain OFF with a consistent outward winding:
-# cactus and dino are COFF, lion and mushroom score most voxels as flipped, so their triangles
-# face inward in places).
+# lion and mushroom score most voxels as flipped, so their triangles face inward in places;
+# cactus and dino are COFF, which the reader could not read when the set was chosen; it can
+# since, and they are left out to keep the set as it was measured).
 meshes=(anchor armadillo bull bunny00 camel cheese couplingdown dragknob elk femur hand homer joint pig star turbine
         3torus bear diplodocus double-torus-example eight handle helmet man oblong pinion spool triceratops tripod)
 work=$(mktemp -d)

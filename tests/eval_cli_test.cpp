@@ -3,6 +3,7 @@
 #include <set>
 
 #include "test_support.hpp"
+#include "voxnorm/evaluation.hpp"
 #include "voxnorm/normals.hpp"
 #include "voxnorm/shapes.hpp"
 
@@ -70,6 +71,36 @@ TEST(EvalCli, MeshesAreVoxelizedAndEvaluated) {
     EXPECT_EQ(row["raw"]["flips"].get<std::size_t>(), 0u);
   }
   EXPECT_TRUE(found);
+}
+
+// The OFF variants with a colour or a normal after each vertex (CGAL's data has COFF meshes) read
+// as the plain one; an unknown first word is refused.
+TEST(EvalCli, ColouredAndNormalOffVariantsAreRead) {
+  test::ScratchDir dir;
+  const std::string faces = "3 0 4 2\n3 2 4 1\n3 1 4 3\n3 3 4 0\n3 0 2 5\n3 2 1 5\n3 1 3 5\n3 3 0 5\n";
+  const std::string plain = "OFF\n6 8 0\n1 0 0\n-1 0 0\n0 1 0\n0 -1 0\n0 0 1\n0 0 -1\n" + faces;
+  const std::string coloured =
+      "COFF\n6 8 0\n1 0 0 255 0 0 255\n-1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n0 -1 0 9 9 9 255\n"
+      "0 0 1 1 2 3 255\n0 0 -1 4 5 6 255\n" +
+      faces;
+  const std::string with_normals =
+      "NOFF\n6 8 0\n1 0 0 1 0 0\n-1 0 0 -1 0 0\n0 1 0 0 1 0\n0 -1 0 0 -1 0\n0 0 1 0 0 1\n0 0 -1 0 0 -1\n" +
+      faces;
+  auto read = [&](const std::string& name, const std::string& text) {
+    test::write_bytes(dir / name, std::vector<std::uint8_t>(text.begin(), text.end()));
+    return read_off(dir / name);
+  };
+  const Mesh reference = read("plain.off", plain);
+  for (const auto& [name, text] :
+       {std::pair{"coloured.off", coloured}, std::pair{"normals.off", with_normals}}) {
+    const Mesh m = read(name, text);
+    EXPECT_EQ(m.vertices, reference.vertices) << name;
+    EXPECT_EQ(m.triangles, reference.triangles) << name;
+  }
+  EXPECT_EQ(reference.vertices.size(), 6u);
+  EXPECT_EQ(reference.triangles.size(), 8u);
+  EXPECT_THROW(read("four.off", "4OFF\n6 8 0\n" + faces), std::exception);
+  EXPECT_THROW(read("short.off", "COFF\n6 8 0\n1 0 0 255 0 0 255\n"), std::exception);
 }
 
 TEST(CompareCli, ModelAgainstItselfAndAgainstRecomputed) {

@@ -25,7 +25,10 @@ double dot3(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a
 double distance2_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   const Vec3 ab = sub(b, a), ac = sub(c, a), ap = sub(p, a);
   const double d1 = dot3(ab, ap), d2 = dot3(ac, ap);
-  auto at = [&](const Vec3& q) { const Vec3 d = sub(p, q); return dot3(d, d); };
+  auto at = [&](const Vec3& q) {
+    const Vec3 d = sub(p, q);
+    return dot3(d, d);
+  };
   if (d1 <= 0 && d2 <= 0) return at(a);
   const Vec3 bp = sub(p, b);
   const double d3 = dot3(ab, bp), d4 = dot3(ac, bp);
@@ -60,22 +63,31 @@ Mesh read_off(const std::filesystem::path& path) {
   if (!in) mesh_fail(path, "cannot open");
   std::string header;
   in >> header;
-  if (header != "OFF") mesh_fail(path, "not an OFF mesh (first word is not 'OFF')");
+  // OFF, and the variants with a normal (N), a colour (C) or both after each vertex's position,
+  // one vertex a line (as CGAL's data writes them): what follows the position is skipped.
+  const bool extras = header == "COFF" || header == "NOFF" || header == "CNOFF";
+  if (header != "OFF" && !extras)
+    mesh_fail(path, "not an OFF mesh (first word is not 'OFF', 'COFF', 'NOFF' or 'CNOFF')");
   long vertices = 0, faces = 0, edges = 0;
-  if (!(in >> vertices >> faces >> edges) || vertices <= 0 || faces <= 0 || vertices > 50'000'000 || faces > 50'000'000)
+  if (!(in >> vertices >> faces >> edges) || vertices <= 0 || faces <= 0 || vertices > 50'000'000 ||
+      faces > 50'000'000)
     mesh_fail(path, "bad vertex/face counts");
   Mesh mesh;
   mesh.vertices.resize(static_cast<std::size_t>(vertices));
-  for (auto& v : mesh.vertices)
+  std::string rest;
+  if (extras) std::getline(in, rest);  // the end of the counts' line
+  for (auto& v : mesh.vertices) {
     if (!(in >> v[0] >> v[1] >> v[2])) mesh_fail(path, "truncated vertex list");
+    if (extras) std::getline(in, rest);
+  }
   for (long f = 0; f < faces; ++f) {
     int n = 0;
     if (!(in >> n) || n < 3) mesh_fail(path, "bad face " + std::to_string(f));
     std::vector<int> ids(static_cast<std::size_t>(n));
     for (int& id : ids)
-      if (!(in >> id) || id < 0 || id >= vertices) mesh_fail(path, "bad vertex index in face " + std::to_string(f));
+      if (!(in >> id) || id < 0 || id >= vertices)
+        mesh_fail(path, "bad vertex index in face " + std::to_string(f));
     for (int k = 1; k + 1 < n; ++k) mesh.triangles.push_back({ids[0], ids[k], ids[k + 1]});  // fan
-    std::string rest;
     std::getline(in, rest);  // optional colour
   }
   // Orient outward: a closed mesh with outward faces has a positive signed volume.
@@ -118,14 +130,17 @@ TruthShape voxelize_mesh(const Mesh& mesh, int resolution, const std::string& na
       const double zmin = std::min({a[2], b[2], c[2]}), zmax = std::max({a[2], b[2], c[2]});
       const double d = (b[1] - a[1]) * (c[2] - a[2]) - (c[1] - a[1]) * (b[2] - a[2]);
       if (d == 0) continue;  // parallel to the rows
-      for (int z = std::max(0, static_cast<int>(std::floor(zmin - 0.5))); z <= std::min(dims[2] - 1, static_cast<int>(zmax)); ++z)
-        for (int y = std::max(0, static_cast<int>(std::floor(ymin - 0.5))); y <= std::min(dims[1] - 1, static_cast<int>(ymax)); ++y) {
+      for (int z = std::max(0, static_cast<int>(std::floor(zmin - 0.5)));
+           z <= std::min(dims[2] - 1, static_cast<int>(zmax)); ++z)
+        for (int y = std::max(0, static_cast<int>(std::floor(ymin - 0.5)));
+             y <= std::min(dims[1] - 1, static_cast<int>(ymax)); ++y) {
           const double py = y + 0.5 + j[0], pz = z + 0.5 + j[1];
           // Barycentric test of (py, pz) in the triangle's projection onto the y-z plane.
           const double u = ((py - a[1]) * (c[2] - a[2]) - (c[1] - a[1]) * (pz - a[2])) / d;
           const double v = ((b[1] - a[1]) * (pz - a[2]) - (py - a[1]) * (b[2] - a[2])) / d;
           if (u < 0 || v < 0 || u + v > 1) continue;
-          crossings[static_cast<std::size_t>(z) * dims[1] + y].push_back(a[0] + u * (b[0] - a[0]) + v * (c[0] - a[0]));
+          crossings[static_cast<std::size_t>(z) * dims[1] + y].push_back(a[0] + u * (b[0] - a[0]) +
+                                                                         v * (c[0] - a[0]));
         }
     }
     for (int z = 0; z < dims[2]; ++z)
@@ -133,7 +148,8 @@ TruthShape voxelize_mesh(const Mesh& mesh, int resolution, const std::string& na
         auto& xs = crossings[static_cast<std::size_t>(z) * dims[1] + y];
         std::sort(xs.begin(), xs.end());
         for (std::size_t i = 0; i + 1 < xs.size(); i += 2)
-          for (int x = std::max(0, static_cast<int>(std::ceil(xs[i] - 0.5))); x < dims[0] && x + 0.5 < xs[i + 1]; ++x)
+          for (int x = std::max(0, static_cast<int>(std::ceil(xs[i] - 0.5)));
+               x < dims[0] && x + 0.5 < xs[i + 1]; ++x)
             ++votes(x, y, z);
       }
   }
@@ -158,7 +174,8 @@ TruthShape voxelize_mesh(const Mesh& mesh, int resolution, const std::string& na
     }
     for (int z = lo_b[2]; z <= hi_b[2]; ++z)
       for (int y = lo_b[1]; y <= hi_b[1]; ++y)
-        for (int x = lo_b[0]; x <= hi_b[0]; ++x) (*bins)[(static_cast<std::size_t>(z) * by + y) * bx + x].push_back(static_cast<int>(i));
+        for (int x = lo_b[0]; x <= hi_b[0]; ++x)
+          (*bins)[(static_cast<std::size_t>(z) * by + y) * bx + x].push_back(static_cast<int>(i));
   }
   auto normals = std::make_shared<std::vector<Vec3>>();
   for (const auto& t : mesh.triangles) {
@@ -169,7 +186,8 @@ TruthShape voxelize_mesh(const Mesh& mesh, int resolution, const std::string& na
   auto shared_points = std::make_shared<std::vector<Vec3>>(std::move(points));
   auto triangles = std::make_shared<std::vector<std::array<int, 3>>>(mesh.triangles);
   shape.truth = [=](const Vec3& p) {
-    const int cx = static_cast<int>(p[0]) / bin, cy = static_cast<int>(p[1]) / bin, cz = static_cast<int>(p[2]) / bin;
+    const int cx = static_cast<int>(p[0]) / bin, cy = static_cast<int>(p[1]) / bin,
+              cz = static_cast<int>(p[2]) / bin;
     double best = 1e300;
     Vec3 n{0, 0, 1};
     for (int z = std::max(0, cz - 1); z <= std::min(bz - 1, cz + 1); ++z)
@@ -177,7 +195,8 @@ TruthShape voxelize_mesh(const Mesh& mesh, int resolution, const std::string& na
         for (int x = std::max(0, cx - 1); x <= std::min(bx - 1, cx + 1); ++x)
           for (int i : (*bins)[(static_cast<std::size_t>(z) * by + y) * bx + x]) {
             const auto& t = (*triangles)[i];
-            const double d = distance2_to_triangle(p, (*shared_points)[t[0]], (*shared_points)[t[1]], (*shared_points)[t[2]]);
+            const double d = distance2_to_triangle(p, (*shared_points)[t[0]], (*shared_points)[t[1]],
+                                                   (*shared_points)[t[2]]);
             if (d < best) best = d, n = (*normals)[i];
           }
     return n;

@@ -1,13 +1,10 @@
 // `covariance`'s and `pca`'s sums for all voxels at once by FFT (KernelSums), for radii whose
 // balls make the per-voxel sums costly: the ball's moments of a field's cells (count, Σd, Σd⊗d:
-// integers, so the FFT's sums rounded are exactly the direct ones) and the orientation ball's
-// outside sums of gather_outside (Σ over the outside cells = Σ over the ball − Σ over the inside
-// cells: the ball's own sums are 0 for the offsets and a constant for their lengths). A decision
-// of orient_by_outside within the FFT's rounding bound of its tie is left to the direct path.
+// integers, so the FFT's sums rounded are exactly the direct ones). The orientation's ball is
+// small at every radius (orientation_radius), so the estimators sum it directly.
 #pragma once
 
 #include <cmath>
-#include <limits>
 #include <optional>
 #include <span>
 #include <vector>
@@ -20,11 +17,9 @@ namespace voxnorm::detail {
 class BallMomentSums {
  public:
   // Moments of `field` (one value per cell, 0 or 1) over the ball of `radius` around each voxel
-  // (its centre included), and the outside sums of the orientation ball of max(radius,
-  // min_orientation_radius), for `voxels`, on `threads`.
+  // (its centre included), for `voxels`, on `threads`.
   BallMomentSums(const Surface& surface, double radius, const std::vector<double>& field,
-                 std::span<const std::array<int, 3>> voxels, unsigned threads)
-      : surface_(surface) {
+                 std::span<const std::array<int, 3>> voxels, unsigned threads) {
     // Moments: 1, |d_a| (odd on a), d_a² and |d_a·d_b| (odd on a and b). When every ball holds
     // the whole grid they are the field's global moments about the voxel: three sums for all.
     const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
@@ -63,41 +58,6 @@ class BallMomentSums {
       });
       moment_sums_.emplace(surface, field, reach, moments, voxels, threads);
     }
-    // Orientation: |d_a|·w (odd on a) and |d|·w, w = 1/|d|⁴ (gather_outside's weights), of the
-    // inside cells (not outside: solid and enclosed).
-    const double orientation_radius = std::max(radius, min_orientation_radius);
-    const auto reach = KernelSums::clipped_reach(surface, orientation_radius);
-    std::vector<SymmetricKernel> orientation(4);
-    for (SymmetricKernel& k : orientation) k.octant.assign(octant_cells(reach), 0.0);
-    for (std::size_t a = 0; a < 3; ++a) orientation[a].odd[a] = true;
-    for_octant(reach, orientation_radius, [&](std::size_t i, const double d[3], int d2) {
-      if (d2 == 0) return;
-      const double w = 1.0 / (double(d2) * d2);
-      for (std::size_t a = 0; a < 3; ++a) orientation[a].octant[i] = d[a] * w;
-      orientation[3].octant[i] = std::sqrt(double(d2)) * w;
-    });
-    // The whole ball's Σ|d|·w (the grid does not clip it: cells beyond it are outside), and a
-    // bound on the rounding of gather_outside's own sums over the ball: n·ε of the terms' magnitudes for
-    // n terms, twice the recursive sum's first-order bound, and the terms' own rounding.
-    const int r = static_cast<int>(std::floor(orientation_radius));
-    double ball_abs_sum = 0;
-    std::size_t terms = 0;
-    for (int dz = 0; dz <= r; ++dz)
-      for (int dy = 0; dy <= r; ++dy)
-        for (int dx = 0; dx <= r; ++dx) {
-          const int d2 = dx * dx + dy * dy + dz * dz;
-          if (d2 == 0 || d2 > orientation_radius * orientation_radius) continue;
-          const double images = (dx ? 2 : 1) * (dy ? 2 : 1) * (dz ? 2 : 1);
-          const double w = 1.0 / (double(d2) * d2);
-          ball_length_sum_ += images * std::sqrt(double(d2)) * w;
-          ball_abs_sum += images * (dx + dy + dz) * w;
-          terms += static_cast<std::size_t>(images);
-        }
-    direct_rounding_ =
-        (double(terms) + 4) * std::numeric_limits<double>::epsilon() * (ball_abs_sum + ball_length_sum_);
-    const auto inside =
-        cell_field(surface, [&](int x, int y, int z) { return !surface.outside_cell(x, y, z); });
-    orientation_sums_.emplace(surface, inside, reach, orientation, voxels, threads);
   }
 
   // The voxel's moments, as OffsetMoments would add them cell by cell; false when the voxel was
@@ -129,57 +89,22 @@ class BallMomentSums {
     return true;
   }
 
-  // orient_to_outside over the orientation ball: n oriented, or nullopt when the outside sums
-  // decide and lie within their rounding bounds of a tie (the caller then gathers directly).
-  std::optional<Vec3> orient(int x, int y, int z, const Vec3& n) const {
-    std::uint32_t neighbours = 0;
-    for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int px = x + dx, py = y + dy, pz = z + dz;
-          if ((dx || dy || dz) && (!in_grid(surface_, px, py, pz) || surface_.outside_cell(px, py, pz)))
-            neighbours |= OutsideCells::neighbour_bit(dx, dy, dz);
-        }
-    if (const int side = side_of_neighbours(neighbours, n)) return side > 0 ? n : Vec3{-n[0], -n[1], -n[2]};
-    const int slot = orientation_sums_->slot(x, y, z);
-    if (slot < 0) return std::nullopt;
-    // Outside = ball − inside: Σ w·d over the ball is 0, Σ |d|·w the constant.
-    const Vec3 sum{-orientation_sums_->sum(slot, 0), -orientation_sums_->sum(slot, 1),
-                   -orientation_sums_->sum(slot, 2)};
-    const double magnitude = ball_length_sum_ - orientation_sums_->sum(slot, 3);
-    const double noise = orientation_sums_->noise();
-    const double difference = dot(n, sum);
-    // orient_by_sums: a tie when |difference| ≤ 1e-9·magnitude (or magnitude = 0).
-    const double slack = std::sqrt(3.0) * noise + direct_rounding_;
-    const double tie = 1e-9 * magnitude;
-    if (magnitude - noise - direct_rounding_ > 0 &&
-        std::abs(difference) > tie + 1e-9 * (noise + direct_rounding_) + slack)
-      return difference > 0 ? n : Vec3{-n[0], -n[1], -n[2]};
-    if (magnitude - noise - direct_rounding_ > 0 &&
-        std::abs(difference) + slack < tie - 1e-9 * (noise + direct_rounding_))
-      return prefer_sky(n);
-    return std::nullopt;
-  }
-
-  // Whether `covariance` and `pca` should sum this way: asked to (`fft`), or, with `automatic`,
-  // cheaper than their direct sums for `voxels` voxels (a row of the ball at about 17 ns with the
-  // bit rows, measured on ta_omcv; beyond them a cell of the moments' and of the orientation's
-  // ball at about 3 ns each, cubed's walk, 4.6 ns a cell, doing more per cell). Never without FFTW.
+  // Whether `covariance` and `pca` should sum this way: asked to (`fft`, in a build with FFTW), or,
+  // with `automatic`, when every ball holds the grid (the global moments: no FFT), or when the FFT
+  // is cheaper than their direct sums for `voxels` voxels (a row of the ball at about 17 ns with
+  // the bit rows, measured on ta_omcv; beyond them a cell at about 3 ns).
   static bool wanted(const Surface& surface, double radius, Summation summation, bool rows_usable,
                      std::size_t voxels, unsigned threads) {
-    if (!KernelSums::available() || voxels == 0) return false;
-    if (summation != Summation::automatic) return summation == Summation::fft;
+    if (voxels == 0) return false;
+    if (summation != Summation::automatic) return summation == Summation::fft && KernelSums::available();
+    if (covers_grid(surface, radius)) return true;
+    if (!KernelSums::available()) return false;
     const int limit = std::max({surface.nx(), surface.ny(), surface.nz()}) - 1;
     const double per_voxel = rows_usable ? double(ball_row_count(radius)) * 17
-                                         : 2.0 * double(ball_offset_count(radius, {limit, limit, limit})) * 3;
+                                         : double(ball_offset_count(radius, {limit, limit, limit})) * 3;
     const std::array<int, 3> n{surface.nx(), surface.ny(), surface.nz()};
-    const double fft =
-        (covers_grid(surface, radius)
-             ? 0.0
-             : KernelSums::cost_ns(n, KernelSums::clipped_reach(surface, radius), 10, threads)) +
-        KernelSums::cost_ns(n, KernelSums::clipped_reach(surface, std::max(radius, min_orientation_radius)),
-                            4, threads);
-    return double(voxels) * per_voxel > fft;
+    return double(voxels) * per_voxel >
+           KernelSums::cost_ns(n, KernelSums::clipped_reach(surface, radius), 10, threads);
   }
 
  private:
@@ -205,12 +130,9 @@ class BallMomentSums {
         }
   }
 
-  const Surface& surface_;
-  std::optional<KernelSums> moment_sums_, orientation_sums_;
+  std::optional<KernelSums> moment_sums_;
   bool global_moments_ = false;  // every ball holds the grid: the moments from global_
   OffsetMoments global_;         // the field's count, Σ p and Σ p pᵀ over the grid
-  double ball_length_sum_ = 0;   // Σ |d|/|d|⁴ over the orientation ball
-  double direct_rounding_ = 0;   // a bound on gather_outside's own rounding
 };
 
 }  // namespace voxnorm::detail

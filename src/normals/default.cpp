@@ -149,9 +149,9 @@ class LineSmoother {
 // directly, by rows or over the whole grid (whichever the cost model finds cheapest).
 class MomentScale {
  public:
-  // `orientation_radius`: the ball in which orient_to_outside looks for outside cells.
+  // `radius`: the method's radius (orient_to_outside looks in orientation_radius(radius)).
   // `bits`: the surface's occupancy, shared by the scales (read by the direct sums).
-  MomentScale(const Surface& surface, const OccupancyBits& bits, double sigma, double orientation_radius,
+  MomentScale(const Surface& surface, const OccupancyBits& bits, double sigma, double radius,
               Summation summation, std::span<const std::array<int, 3>> voxels, unsigned threads)
       : surface_(surface) {
     if (sigma < small_sigma) {
@@ -183,7 +183,7 @@ class MomentScale {
     flat_moment_ = half * total * total;
     const DirectSums::Scale self[] = {{reach_, &weights_}};
     own_sums_.emplace(bits, surface, self);
-    outside_.emplace(bits, surface, std::clamp(orientation_radius, min_orientation_radius, 4.0));
+    outside_.emplace(bits, surface, orientation_radius(radius));
 
     // Cost of each way of summing, in units of one neighbourhood cell visited by the direct sum
     // cell by cell, about 1.8 ns (constants measured on this machine, ta_omcv, one thread). The

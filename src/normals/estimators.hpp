@@ -194,6 +194,14 @@ Vec3 prefer_sky(Vec3 n);
 // every shell voxel has an outside cell (a ball of 1.7, the TS preset, misses the corners, and a
 // voxel exposed only there would get an arbitrary sign).
 inline constexpr double min_orientation_radius = 2.0;
+// The largest: the side of a surface is a local matter, and a larger ball reaches across thin
+// walls to air that belongs to the other side (and, summed for every voxel, would cost as much
+// as the normals themselves at large radii). Every method that orients by the outside looks in
+// orientation_radius(r), which is r itself at the default radius 3.54.
+inline constexpr double max_orientation_radius = 4.0;
+inline double orientation_radius(double radius) {
+  return std::clamp(radius, min_orientation_radius, max_orientation_radius);
+}
 
 // Orients an unsigned direction toward the outside found by the flood fill. When the outside
 // cells among the 26 neighbours (the air the voxel touches) lie on one side of the plane through

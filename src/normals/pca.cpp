@@ -1,9 +1,9 @@
 // `pca`: the plane fitted to the centres of the nearby surface voxels (as point-cloud tools do:
 // smallest eigenvector of their covariance), oriented toward the outside. Uses the voxels with an
 // outside face, so the fitted points lie on one sheet. Those voxels are kept as bit rows, and the
-// ball's come a row at a time (BallRows); for balls whose rows cost more, the moments and the
-// orientation's sums of all voxels come at once by FFT (BallMomentSums, the same integer
-// moments), whichever a cost model finds cheaper.
+// ball's come a row at a time (BallRows); for balls whose rows cost more, the moments of all
+// voxels come at once by FFT (BallMomentSums, the same integer moments), whichever a cost model
+// finds cheaper. The sign: the outside in orientation_radius(r).
 #include <mutex>
 #include <optional>
 
@@ -20,14 +20,16 @@ class PcaEstimator : public Estimator {
  public:
   PcaEstimator(const Surface& surface, double radius, Summation summation,
                std::span<const std::array<int, 3>> voxels, unsigned threads)
-      : surface_(surface), radius_(radius), rows_(radius, true) {
+      : surface_(surface),
+        radius_(radius),
+        rows_(radius, true),
+        occupancy_(surface, threads),
+        outside_(occupancy_, surface, orientation_radius(radius)) {
     if (BallMomentSums::wanted(surface, radius, summation, rows_.usable(), voxels.size(), threads)) {
       const auto exposed = cell_field(surface, [&](int x, int y, int z) { return face_exposed(x, y, z); });
       fft_.emplace(surface, radius, exposed, voxels, threads);
     }
     if (!rows_.usable()) return;  // a ball beyond one window: cell by cell
-    occupancy_.emplace(surface, threads);
-    outside_.emplace(*occupancy_, surface, std::max(radius, min_orientation_radius));
     exposed_ = BitRows(surface.nx(), static_cast<std::size_t>(surface.ny()) * surface.nz());
     parallel_for(static_cast<std::size_t>(surface.ny()) * surface.nz(), threads, 64,
                  [&](std::size_t begin, std::size_t end) {
@@ -41,31 +43,27 @@ class PcaEstimator : public Estimator {
 
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {
     OffsetMoments m;
-    if (fft_ && fft_->moments(x, y, z, m)) {  // the same integers as summed below
-      if (m.count < 3) return local_mass_fallback(surface_, x, y, z);
-      if (const auto n = fft_->orient(x, y, z, smallest_eigenvector(m.covariance()))) return *n;
+    if (!fft_ || !fft_->moments(x, y, z, m)) {  // else the same integers as summed here
+      m = OffsetMoments{};
+      if (rows_.usable()) {
+        const std::size_t ny = static_cast<std::size_t>(surface_.ny());
+        rows_.add(
+            x, y, z, surface_.ny(), surface_.nz(),
+            [&](int x0, int py, int pz) {
+              return exposed_.window(static_cast<std::size_t>(py) + ny * static_cast<std::size_t>(pz), x0);
+            },
+            m);
+      } else {  // a ball beyond one window: cell by cell
+        std::call_once(ball_listed_, [this] { ball_ = ball_offsets(radius_); });
+        if (face_exposed(x, y, z)) m.add(0, 0, 0);
+        for (const BallOffset& o : ball_)
+          if (in_grid(surface_, x + o.dx, y + o.dy, z + o.dz) && face_exposed(x + o.dx, y + o.dy, z + o.dz))
+            m.add(o.dx, o.dy, o.dz);
+      }
     }
-    m = OffsetMoments{};
-    if (!outside_) {
-      std::call_once(ball_listed_, [this] { ball_ = ball_offsets(radius_); });
-      if (face_exposed(x, y, z)) m.add(0, 0, 0);
-      for (const BallOffset& o : ball_)
-        if (in_grid(surface_, x + o.dx, y + o.dy, z + o.dz) && face_exposed(x + o.dx, y + o.dy, z + o.dz))
-          m.add(o.dx, o.dy, o.dz);
-      if (m.count < 3) return local_mass_fallback(surface_, x, y, z);
-      return orient_to_outside(surface_, ball_, x, y, z, smallest_eigenvector(m.covariance()),
-                               scratch.outside);
-    }
-    const std::size_t ny = static_cast<std::size_t>(surface_.ny());
-    rows_.add(
-        x, y, z, surface_.ny(), surface_.nz(),
-        [&](int x0, int py, int pz) {
-          return exposed_.window(static_cast<std::size_t>(py) + ny * static_cast<std::size_t>(pz), x0);
-        },
-        m);
     if (m.count < 3) return local_mass_fallback(surface_, x, y, z);
-    outside_->gather_neighbours(x, y, z, scratch.outside);
-    return outside_->orient(x, y, z, smallest_eigenvector(m.covariance()), scratch.outside);
+    outside_.gather_neighbours(x, y, z, scratch.outside);
+    return outside_.orient(x, y, z, smallest_eigenvector(m.covariance()), scratch.outside);
   }
 
  private:
@@ -84,10 +82,10 @@ class PcaEstimator : public Estimator {
   mutable std::once_flag ball_listed_;
   mutable std::vector<BallOffset> ball_;  // the cell-by-cell path's ball, listed when first needed
   const BallRows rows_;                   // the ball's cells (the voxel's own included), from exposed_
-  std::optional<OccupancyBits> occupancy_;
-  std::optional<BallOutside> outside_;  // the ball's outside cells (empty beyond max_reach)
-  BitRows exposed_;                     // the face-exposed voxels
-  std::optional<BallMomentSums> fft_;   // the FFT path's sums (when it is the cheaper)
+  const OccupancyBits occupancy_;
+  const BallOutside outside_;          // the orientation ball's outside cells
+  BitRows exposed_;                    // the face-exposed voxels (when rows_ is usable)
+  std::optional<BallMomentSums> fft_;  // the FFT path's sums (when it is the cheaper)
 };
 
 }  // namespace

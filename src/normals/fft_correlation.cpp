@@ -185,7 +185,6 @@ FieldCorrelator::~FieldCorrelator() = default;
 
 FieldCorrelator::Work::Work(const FieldCorrelator& correlator)
     : c_(correlator),
-      kernel_(allocate<std::complex<double>>(correlator.spectrum_cells_)),
       product_(allocate<std::complex<double>>(correlator.spectrum_cells_)),
       output_(reinterpret_cast<const double*>(product_.get())),
       slab_used_(static_cast<std::size_t>(correlator.size_[2]), 0) {}
@@ -260,30 +259,55 @@ void FieldCorrelator::Work::set_symmetric(std::array<Parity, 3> parity, const do
     }
     current[a] = extent[a];
   }
-  // The spectrum array as transform() leaves it: that of the stored (mirrored) kernel k(−d),
-  // conj(K̂) = i^(odd axes)·(signs)·R, with R the octant's sums.
+  // The spectrum is that of the stored (mirrored) kernel k(−d): conj(K̂) = i^(odd axes)·(signs)·R,
+  // with R the octant's sums. correlate() reads it from the octant (expand() writes it out).
   int odd_axes = 0;
   for (Parity p : parity) odd_axes += p == Parity::odd;
-  const int part = odd_axes % 2;                    // 0: real, 1: imaginary
-  const double phase = odd_axes >= 2 ? -1.0 : 1.0;  // i^k: 1, i, −1, −i
+  symmetric_ = true;
+  parity_ = parity;
+  part_ = odd_axes % 2;                 // 0: real, 1: imaginary
+  phase_ = odd_axes >= 2 ? -1.0 : 1.0;  // i^k: 1, i, −1, −i
+}
+
+void FieldCorrelator::Work::ensure_kernel() {
+  if (!kernel_) kernel_ = allocate<std::complex<double>>(c_.spectrum_cells_);
+}
+
+double FieldCorrelator::Work::symmetric_sign(int y, int z) const {
+  const auto& L = c_.size_;
+  const double sz = parity_[2] == Parity::odd && z > L[2] - z ? -1.0 : 1.0;
+  return phase_ * sz * (parity_[1] == Parity::odd && y > L[1] - y ? -1.0 : 1.0);
+}
+
+const double* FieldCorrelator::Work::symmetric_row(int y, int z) const {
+  const auto& L = c_.size_;
+  const std::size_t e0 = static_cast<std::size_t>(L[0] / 2 + 1), e1 = static_cast<std::size_t>(L[1] / 2 + 1);
+  const std::size_t wy = static_cast<std::size_t>(std::min(y, L[1] - y)),
+                    wz = static_cast<std::size_t>(std::min(z, L[2] - z));
+  return octant_.data() + e0 * (wy + e1 * wz);
+}
+
+void FieldCorrelator::Work::expand() {
+  ensure_kernel();
+  const auto& L = c_.size_;
+  const std::size_t extent0 = static_cast<std::size_t>(L[0] / 2 + 1);
   double* spectrum = reinterpret_cast<double*>(kernel_.get());
-  for (int z = 0; z < L[2]; ++z) {
-    const std::size_t wz = static_cast<std::size_t>(std::min(z, L[2] - z));
-    const double sz = parity[2] == Parity::odd && z > L[2] - z ? -1.0 : 1.0;
+  for (int z = 0; z < L[2]; ++z)
     for (int y = 0; y < L[1]; ++y) {
-      const std::size_t wy = static_cast<std::size_t>(std::min(y, L[1] - y));
-      const double sign = phase * sz * (parity[1] == Parity::odd && y > L[1] - y ? -1.0 : 1.0);
-      const double* from = v + layout[1] * wy + layout[2] * wz;
+      const double sign = symmetric_sign(y, z);
+      const double* from = symmetric_row(y, z);
       double* row = spectrum + c_.row_ * y + 2 * c_.slab_ * z;
-      for (std::size_t x = 0; x < extent[0]; ++x) {
-        row[2 * x + part] = sign * from[x];
-        row[2 * x + 1 - part] = 0;
+      for (std::size_t x = 0; x < extent0; ++x) {
+        row[2 * x + part_] = sign * from[x];
+        row[2 * x + 1 - part_] = 0;
       }
     }
-  }
+  symmetric_ = false;
 }
 
 void FieldCorrelator::Work::clear() {
+  ensure_kernel();
+  symmetric_ = false;
   std::memset(static_cast<void*>(kernel_.get()), 0, sizeof(std::complex<double>) * c_.spectrum_cells_);
   std::fill(slab_used_.begin(), slab_used_.end(), 0);
 }
@@ -293,6 +317,8 @@ void FieldCorrelator::Work::set_row(int dy, int dz, const double* m, int count, 
   // Stored mirrored, at −d (mod L): the convolution of the field with the stored array is the
   // correlation with k.
   const auto& L = c_.size_;
+  ensure_kernel();
+  symmetric_ = false;
   const int iy = dy > 0 ? L[1] - dy : -dy, iz = dz > 0 ? L[2] - dz : -dz;
   double* row = reinterpret_cast<double*>(kernel_.get()) + c_.row_ * iy + 2 * c_.slab_ * iz;
   slab_used_[static_cast<std::size_t>(iz)] = 1;
@@ -303,6 +329,8 @@ void FieldCorrelator::Work::set_row(int dy, int dz, const double* m, int count, 
 }
 
 void FieldCorrelator::Work::transform() {
+  ensure_kernel();
+  symmetric_ = false;
   fftw_complex* k = as_fftw(kernel_.get());
   double* r = reinterpret_cast<double*>(kernel_.get());
   for (std::size_t z = 0; z < slab_used_.size(); ++z) {
@@ -322,6 +350,7 @@ void FieldCorrelator::Work::correlate(const Image& image) {
   const bool reflected = image.reflect == 1 || image.reflect == 2;
   const double u = reflected ? image.reflected + image.reflected_conj : 0;
   const double v = reflected ? image.reflected - image.reflected_conj : 0;
+  if (symmetric_ && reflected) expand();  // k̂(Rω) read from the written-out spectrum
   const double* f = reinterpret_cast<const double*>(c_.field_spectrum_.get());
   const double* k = reinterpret_cast<const double*>(kernel_.get());
   double* out = reinterpret_cast<double*>(product_.get());
@@ -332,7 +361,23 @@ void FieldCorrelator::Work::correlate(const Image& image) {
       const double* fr = f + row;
       const double* kr = k + row;
       double* pr = out + row;
-      if (reflected) {
+      if (symmetric_) {  // k̂ = sign·R on one part, 0 on the other
+        const double sign = symmetric_sign(y, z);
+        const double* from = symmetric_row(y, z);
+        if (part_ == 0) {
+          for (int x = 0; x < Hx; ++x) {
+            const double gr = p * (sign * from[x]);
+            pr[2 * x] = fr[2 * x] * gr;
+            pr[2 * x + 1] = -(fr[2 * x + 1] * gr);
+          }
+        } else {
+          for (int x = 0; x < Hx; ++x) {
+            const double gi = q * (sign * from[x]);
+            pr[2 * x] = -(fr[2 * x + 1] * gi);
+            pr[2 * x + 1] = -(fr[2 * x] * gi);
+          }
+        }
+      } else if (reflected) {
         const int ry = image.reflect == 1 ? (Ly - y) % Ly : y, rz = image.reflect == 2 ? (Lz - z) % Lz : z;
         const double* kq = k + c_.row_ * ry + 2 * c_.slab_ * rz;
         for (int x = 0; x < Hx; ++x) {

@@ -84,8 +84,18 @@ class FieldCorrelator {
     }
 
    private:
+    void ensure_kernel();  // kernel_ allocated
+    void expand();         // set_symmetric's spectrum written out to kernel_
+    double symmetric_sign(int y, int z) const;
+    const double* symmetric_row(int y, int z) const;  // the octant's row for spectrum row (y, z)
     const FieldCorrelator& c_;
-    AlignedArray<std::complex<double>> kernel_, product_;  // each a real array and, in place, its spectrum
+    // Each a real array and, in place, its spectrum; kernel_ allocated when first needed (a
+    // set_symmetric kernel is read from its octant).
+    AlignedArray<std::complex<double>> kernel_, product_;
+    bool symmetric_ = false;  // the kernel is set_symmetric's, in octant_
+    std::array<Parity, 3> parity_{};
+    int part_ = 0;      // its spectrum's non-zero part: 0 real, 1 imaginary
+    double phase_ = 1;  // and sign
     const double* output_;
     std::vector<char> slab_used_;  // z slabs of the kernel with a row set
     std::vector<double> octant_;   // set_symmetric's spectrum on the octant, and its lines:

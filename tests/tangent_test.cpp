@@ -373,7 +373,8 @@ TEST(TangentSummation, AutomaticSumsDirectlyAtSmallRadiiAndByFftAtLargeOnes) {
 #if VOXNORM_HAVE_FFTW
 // A kernel of one parity on every axis, its spectrum from the octant's cosine and sine sums
 // (set_symmetric), correlates as the whole kernel's transform does (set_row, transform), and both
-// equal the correlation summed cell by cell; every parity, padded sizes odd and even.
+// equal the correlation summed cell by cell; every parity, padded sizes odd and even; and images
+// of it with reflected and conjugate terms as well.
 TEST(FieldCorrelator, ASymmetricKernelFromItsOctantCorrelatesAsItsWholeTransform) {
   using detail::FieldCorrelator;
   using Parity = FieldCorrelator::Work::Parity;
@@ -431,6 +432,17 @@ TEST(FieldCorrelator, ASymmetricKernelFromItsOctantCorrelatesAsItsWholeTransform
             ASSERT_NEAR(symmetric.at(x, y, z), sum, 1e-10 * (1 + std::abs(sum)))
                 << "parity " << pattern << " at " << x << " " << y << " " << z;
           }
+      // Images with reflected and conjugate terms: the octant's spectrum is then written out.
+      for (int reflect : {1, 2}) {
+        const FieldCorrelator::Work::Image image{0.5, -1.5, 0.7, 0.25, reflect};
+        whole.correlate(image);
+        symmetric.correlate(image);
+        for (int z = 0; z < n[2]; ++z)
+          for (int y = 0; y < n[1]; ++y)
+            for (int x = 0; x < n[0]; ++x)
+              ASSERT_NEAR(symmetric.at(x, y, z), whole.at(x, y, z), 1e-12 * (1 + std::abs(whole.at(x, y, z))))
+                  << "parity " << pattern << " reflect " << reflect << " at " << x << " " << y << " " << z;
+      }
     }
   }
   EXPECT_TRUE(odd_size);

@@ -76,31 +76,30 @@ constexpr double small_sigma = 2.0;
 // as the direct path does per 300 neighbourhood cells of a voxel.
 constexpr double grid_cost_per_cell = 300;
 
-// Smooths one grid line with the box cascade: out[t] = Σ_s b(t − s)·in[s]·s^power for t in the
-// line. A zero-padded buffer with `reach` cells on each side holds the spreading; each box is a
-// difference of prefix sums, without branches.
+// Smooths grid lines with the scale's weight b: out[t] = Σ_s b(t − s)·in[s]·s^power for t in the
+// line, either with b tabulated (cost length·min(length, 2·reach + 1) a line) or with the box
+// cascade, each box a difference of prefix sums (cost about 2·(length + the spread still
+// needed) a box, whatever the radius), whichever does fewer operations. Several lines side by
+// side are smoothed together, a row of lines at a time (contiguous, vectorizable).
 class LineSmoother {
  public:
-  // `kernel` is b tabulated over [−reach, reach].
+  // `kernel` is b tabulated over [−reach, reach], `boxes` the cascade's half-widths (Σ = reach).
   LineSmoother(int length, int reach, const std::vector<int>& boxes, const std::vector<double>& kernel)
-      : length_(length),
-        reach_(reach),
-        boxes_(boxes),
-        kernel_(kernel),
-        by_boxes_(!boxes.empty() && 5.0 * (length + 2.0 * reach) * boxes.size() <
-                                        double(length) * std::min(length, 2 * reach + 1)) {
-    if (by_boxes_) {
-      buffer_.resize(static_cast<std::size_t>(length + 2 * reach));
-      prefix_.resize(buffer_.size() + 1);
-    } else {
-      buffer_.resize(static_cast<std::size_t>(length));
+      : length_(length), reach_(reach), boxes_(boxes), kernel_(kernel) {
+    // Box k reads the spread of the boxes before it and writes what the ones after it still
+    // spread into the line: positions [−S_k, L − 1 + S_k] in, [−S_(k+1), L − 1 + S_(k+1)] out,
+    // S_k the half-widths from box k on (the first box's input is the line itself).
+    double box_cost = 0;
+    int after = reach;
+    for (std::size_t k = 0; k < boxes.size(); ++k) {
+      const int before = after;
+      after -= boxes[k];
+      box_cost += (k == 0 ? length : length + 2.0 * before) + (length + 2.0 * after);
     }
+    by_boxes_ = !boxes.empty() && box_cost < double(length) * std::min(length, 2 * reach + 1);
   }
 
-  // Smooths one line: out[t] = Σ_s b(t − s)·in[s]·s^power for t in the line. Short lines under a
-  // wide kernel are summed with the tabulated kernel (cost length², whatever the radius);
-  // otherwise a zero-padded buffer with `reach` cells on each side holds the spreading and each
-  // box is a difference of prefix sums.
+  // One line, element t at in[t·stride], to out[t·out_stride].
   void smooth(const double* in, std::size_t stride, int power, double* out, std::size_t out_stride) {
     bool any = false;
     for (int t = 0; t < length_; ++t) any |= in[t * stride] != 0;
@@ -108,41 +107,78 @@ class LineSmoother {
       for (int t = 0; t < length_; ++t) out[t * out_stride] = 0;
       return;
     }
+    smooth_lines(in, stride, 1, power, out, out_stride);
+  }
+
+  // `width` lines side by side: element t of line j at in[t·step + j], to out[t·out_step + j].
+  // Every line gets the same operations in the same order, whatever the width.
+  void smooth_lines(const double* in, std::size_t step, std::size_t width, int power, double* out,
+                    std::size_t out_step) {
+    const std::size_t w = width, L = static_cast<std::size_t>(length_);
+    auto scaled = [&](double* to, std::size_t t, const double* from) {
+      const double tt = static_cast<double>(t);
+      if (power == 0)
+        for (std::size_t j = 0; j < w; ++j) to[j] = from[j];
+      else if (power == 1)
+        for (std::size_t j = 0; j < w; ++j) to[j] = from[j] * tt;
+      else
+        for (std::size_t j = 0; j < w; ++j) to[j] = from[j] * tt * tt;
+    };
     if (!by_boxes_) {
+      lines_.resize(L * w);
+      for (std::size_t t = 0; t < L; ++t) scaled(lines_.data() + t * w, t, in + t * step);
       for (int t = 0; t < length_; ++t) {
-        const double v = in[t * stride];
-        buffer_[static_cast<std::size_t>(t)] = power == 0 ? v : power == 1 ? v * t : v * t * t;
-      }
-      for (int t = 0; t < length_; ++t) {
-        double sum = 0;
+        double* sum = out + static_cast<std::size_t>(t) * out_step;
+        std::fill_n(sum, w, 0.0);
         const int s0 = std::max(0, t - reach_), s1 = std::min(length_ - 1, t + reach_);
-        for (int u = s0; u <= s1; ++u)
-          sum += kernel_[static_cast<std::size_t>(t - u + reach_)] * buffer_[static_cast<std::size_t>(u)];
-        out[t * out_stride] = sum;
+        for (int u = s0; u <= s1; ++u) {
+          const double k = kernel_[static_cast<std::size_t>(t - u + reach_)];
+          const double* b = lines_.data() + static_cast<std::size_t>(u) * w;
+          for (std::size_t j = 0; j < w; ++j) sum[j] += k * b[j];
+        }
       }
       return;
     }
-    std::fill(buffer_.begin(), buffer_.end(), 0.0);
-    for (int t = 0; t < length_; ++t) {
-      const double v = in[t * stride];
-      buffer_[static_cast<std::size_t>(t + reach_)] = power == 0 ? v : power == 1 ? v * t : v * t * t;
+    // Position p of the spread line at row p + reach of lines_; prefix row m: Σ of the m rows
+    // from the box's first input row.
+    const std::size_t rows = L + 2 * static_cast<std::size_t>(reach_);
+    lines_.resize(rows * w);
+    line_prefix_.resize((rows + 1) * w);
+    const std::size_t pad = static_cast<std::size_t>(reach_);
+    for (std::size_t t = 0; t < L; ++t) scaled(lines_.data() + (t + pad) * w, t, in + t * step);
+    std::size_t after = pad;
+    for (std::size_t k = 0; k < boxes_.size(); ++k) {
+      const std::size_t h = static_cast<std::size_t>(boxes_[k]), before = after;
+      after -= h;
+      // Input rows [first, first + count): the line itself for the first box (zero around it).
+      const std::size_t first = k == 0 ? pad : pad - before, count = k == 0 ? L : L + 2 * before;
+      double* prefix = line_prefix_.data();
+      std::fill_n(prefix, w, 0.0);
+      for (std::size_t i = 0; i < count; ++i) {
+        const double* b = lines_.data() + (first + i) * w;
+        for (std::size_t j = 0; j < w; ++j) prefix[(i + 1) * w + j] = prefix[i * w + j] + b[j];
+      }
+      // Output rows [pad − after, pad + L + after): the window [row − h, row + h] of input rows,
+      // clamped to the input (the first box's zeros add nothing).
+      for (std::size_t row = pad - after; row < pad + L + after; ++row) {
+        const long r = static_cast<long>(row) - static_cast<long>(first), span = static_cast<long>(h);
+        const long lo = std::clamp(r - span, 0L, static_cast<long>(count)),
+                   hi = std::clamp(r + span + 1, lo, static_cast<long>(count));
+        const double* top = prefix + static_cast<std::size_t>(hi) * w;
+        const double* bottom = prefix + static_cast<std::size_t>(lo) * w;
+        double* b = lines_.data() + row * w;
+        for (std::size_t j = 0; j < w; ++j) b[j] = top[j] - bottom[j];
+      }
     }
-    const long size = static_cast<long>(buffer_.size());
-    for (int h : boxes_) {
-      prefix_[0] = 0;
-      for (long i = 0; i < size; ++i) prefix_[i + 1] = prefix_[i] + buffer_[i];
-      for (long i = 0; i < size; ++i)
-        buffer_[i] = prefix_[std::min(size, i + h + 1)] - prefix_[std::max(0L, i - h)];
-    }
-    for (int t = 0; t < length_; ++t) out[t * out_stride] = buffer_[static_cast<std::size_t>(t + reach_)];
+    for (std::size_t t = 0; t < L; ++t) std::copy_n(lines_.data() + (t + pad) * w, w, out + t * out_step);
   }
 
  private:
   int length_, reach_;
   const std::vector<int>& boxes_;
   const std::vector<double>& kernel_;
-  bool by_boxes_;
-  std::vector<double> buffer_, prefix_;
+  bool by_boxes_ = false;
+  std::vector<double> lines_, line_prefix_;  // a row of lines each
 };
 
 // The moments of one scale: the weight w(d) = b(dx)·b(dy)·b(dz) of standard deviation σ, summed
@@ -339,28 +375,36 @@ class MomentScale {
         for (int y = 0; y < ny; ++y)
           for (int k = 0; k < 3; ++k)
             along_x.smooth(occupancy.data() + y * nx, 1, k, a_fields[k].data() + y * nx, 1);
-        for (int x = 0; x < nx; ++x)
-          for (int j = 0; j < 6; ++j)
-            along_y.smooth(a_fields[b_jobs[j][0]].data() + x, nx, b_jobs[j][1],
-                           b_fields[j].get() + z * slice + x, nx);
+        for (int j = 0; j < 6; ++j)  // the slice's columns side by side
+          along_y.smooth_lines(a_fields[b_jobs[j][0]].data(), static_cast<std::size_t>(nx),
+                               static_cast<std::size_t>(nx), b_jobs[j][1], b_fields[j].get() + z * slice,
+                               static_cast<std::size_t>(nx));
       }
     });
     // (source B index, power of z) for the ten fields, in from_fields order:
     // 1, x, y, z, x², y², z², xy, xz, yz.
     static constexpr int z_jobs[10][2] = {{0, 0}, {3, 0}, {1, 0}, {0, 1}, {5, 0},
                                           {2, 0}, {0, 2}, {4, 0}, {3, 1}, {1, 1}};
-    parallel_for(slice, threads, 16, [&](std::size_t begin, std::size_t end) {
+    // Blocks of `block` adjacent columns side by side, those with a target voxel only.
+    constexpr std::size_t block = 64;
+    const std::size_t blocks = (slice + block - 1) / block;
+    parallel_for(blocks, threads, 1, [&](std::size_t begin, std::size_t end) {
       LineSmoother along_z(nz, reach_, boxes_, weights_);
-      std::vector<double> column(static_cast<std::size_t>(nz));
-      for (std::size_t c = begin; c < end; ++c) {
+      std::vector<double> columns(static_cast<std::size_t>(nz) * block);
+      for (std::size_t b = begin; b < end; ++b) {
+        const std::size_t c0 = b * block, width = std::min(block, slice - c0);
         bool wanted = false;
-        for (int z = 0; z < nz && !wanted; ++z) wanted = slot_[c + z * slice] >= 0;
+        for (int z = 0; z < nz && !wanted; ++z)
+          for (std::size_t c = c0; c < c0 + width && !wanted; ++c) wanted = slot_[c + z * slice] >= 0;
         if (!wanted) continue;
         for (int j = 0; j < 10; ++j) {
-          along_z.smooth(b_fields[z_jobs[j][0]].get() + c, slice, z_jobs[j][1], column.data(), 1);
+          along_z.smooth_lines(b_fields[z_jobs[j][0]].get() + c0, slice, width, z_jobs[j][1], columns.data(),
+                               width);
           for (int z = 0; z < nz; ++z)
-            if (const int t = slot_[c + z * slice]; t >= 0)
-              target_fields_[static_cast<std::size_t>(t)][j] = column[z];
+            for (std::size_t c = c0; c < c0 + width; ++c)
+              if (const int t = slot_[c + z * slice]; t >= 0)
+                target_fields_[static_cast<std::size_t>(t)][j] =
+                    columns[static_cast<std::size_t>(z) * width + c - c0];
         }
       }
     });

@@ -96,7 +96,27 @@ class LineSmoother {
       after -= boxes[k];
       box_cost += (k == 0 ? length : length + 2.0 * before) + (length + 2.0 * after);
     }
-    by_boxes_ = !boxes.empty() && box_cost < double(length) * std::min(length, 2 * reach + 1);
+    const double direct_cost = double(length) * std::min(length, 2 * reach + 1);
+    by_boxes_ = !boxes.empty() && box_cost < direct_cost;
+    line_cost_ = by_boxes_ ? box_cost : direct_cost;
+  }
+
+  // Operations smooth_lines() spends on each line.
+  double line_cost() const { return line_cost_; }
+
+  // One output of smooth(), out[t], summed with the tabulated kernel (its direct way, the same
+  // operations): about min(length, 2·reach + 1) operations, for lines of which few outputs are
+  // wanted.
+  double at(const double* in, std::size_t stride, int power, int t) const {
+    double sum = 0;
+    const int s0 = std::max(0, t - reach_), s1 = std::min(length_ - 1, t + reach_);
+    for (int u = s0; u <= s1; ++u) {
+      const double v = in[static_cast<std::size_t>(u) * stride], uu = static_cast<double>(u);
+      sum += kernel_[static_cast<std::size_t>(t - u + reach_)] * (power == 0   ? v
+                                                                  : power == 1 ? v * uu
+                                                                               : v * uu * uu);
+    }
+    return sum;
   }
 
   // One line, element t at in[t·stride], to out[t·out_stride].
@@ -178,6 +198,7 @@ class LineSmoother {
   const std::vector<int>& boxes_;
   const std::vector<double>& kernel_;
   bool by_boxes_ = false;
+  double line_cost_ = 0;
   std::vector<double> lines_, line_prefix_;  // a row of lines each
 };
 
@@ -393,10 +414,21 @@ class MomentScale {
       std::vector<double> columns(static_cast<std::size_t>(nz) * block);
       for (std::size_t b = begin; b < end; ++b) {
         const std::size_t c0 = b * block, width = std::min(block, slice - c0);
-        bool wanted = false;
-        for (int z = 0; z < nz && !wanted; ++z)
-          for (std::size_t c = c0; c < c0 + width && !wanted; ++c) wanted = slot_[c + z * slice] >= 0;
-        if (!wanted) continue;
+        std::size_t wanted = 0;
+        for (int z = 0; z < nz; ++z)
+          for (std::size_t c = c0; c < c0 + width; ++c) wanted += slot_[c + z * slice] >= 0;
+        if (wanted == 0) continue;
+        // Few targets under a wide kernel (a column of a shell holds a few voxels): each output
+        // summed on its own, at about twice the cost per operation of the lines side by side.
+        if (2.0 * double(wanted) * std::min(nz, 2 * reach_ + 1) < double(width) * along_z.line_cost()) {
+          for (std::size_t c = c0; c < c0 + width; ++c)
+            for (int z = 0; z < nz; ++z)
+              if (const int t = slot_[c + z * slice]; t >= 0)
+                for (int j = 0; j < 10; ++j)
+                  target_fields_[static_cast<std::size_t>(t)][j] =
+                      along_z.at(b_fields[z_jobs[j][0]].get() + c, slice, z_jobs[j][1], z);
+          continue;
+        }
         for (int j = 0; j < 10; ++j) {
           along_z.smooth_lines(b_fields[z_jobs[j][0]].get() + c0, slice, width, z_jobs[j][1], columns.data(),
                                width);

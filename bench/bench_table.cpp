@@ -324,6 +324,18 @@ int main(int argc, char** argv) {
       md << "| " << model << " tangent, r = 3.54, 2 threads | " << fmt("%.1f ms", paper->ms)
          << " | ≤ 100 ms | ≤ 20 ms |\n";
   }
+  // A third Kirov-size model with a larger grid (136 × 60 × 68, 35,947 voxels), outside the
+  // issue's two: there a ball of 100 does not hold the grid, and the FFT's padded grid is 6 times
+  // ta_omcv's. Reported so that the ratios are not read as true of every model.
+  if (only.empty())
+    if (const auto larger = load_shared_model("rv_zepu")) {
+      for (NormalMethod m : all_normal_methods()) {
+        const double r = paired_ratio(compute(*larger, m, 3.54, 2), compute(*larger, m, 100, 2),
+                                      quick ? 3 : 5, 4 * timeout);
+        md << "| rv_zepu (larger grid; not one of the issue's models) " << normal_method_name(m)
+           << ": r = 100 time ÷ r = 3.54 time | " << ratio_text(r) << " | ≤ 5 | ≤ 2 |\n";
+      }
+    }
   const Result* big = find("sphere 1e+06", "default", 3.54, 2);
   if (big)
     md << "| 10⁶ surface voxels, default, 2 threads | "

@@ -332,6 +332,30 @@ TEST(KernelSums, EveryMethodByFftGivesTheDirectNormals) {
   }
 }
 
+// Where every ball holds the whole grid, `covariance`'s and `pca`'s moments are the field's
+// global ones about each voxel (no FFT, so in any build): the same normals as the direct sums, and
+// the sign from the outside within orientation_radius(r), not from the whole ball.
+TEST(BallMomentSums, GlobalMomentsGiveTheDirectNormals) {
+  const auto solid = [](int, int, int) { return std::uint8_t{1}; };
+  const VoxelGrid shape = digitize(
+      [](const Vec3& p) {
+        const double ring = std::hypot(p[0] - 9.2, p[1] - 8.7) - 5.5;
+        return std::hypot(ring, p[2] - 5.4) - 2.6;
+      },
+      19, 18, 11, solid);
+  const Surface surface(shape, ShellPolicy::shell26);
+  EXPECT_DOUBLE_EQ(detail::orientation_radius(40.0), detail::max_orientation_radius);
+  EXPECT_DOUBLE_EQ(detail::orientation_radius(1.7), detail::min_orientation_radius);
+  EXPECT_DOUBLE_EQ(detail::orientation_radius(3.54), 3.54);
+  for (NormalMethod method : {NormalMethod::covariance, NormalMethod::pca}) {
+    std::vector<std::vector<Vec3>> by_way;
+    const double worst = worst_between_summations(surface, {.method = method, .radius = 40.0, .threads = 2},
+                                                  {Summation::direct, Summation::automatic}, &by_way);
+    EXPECT_EQ(worst, 0.0) << normal_method_name(method);
+    EXPECT_EQ(by_way[0], by_way[1]) << normal_method_name(method);
+  }
+}
+
 // `gaussian`'s grid path (three passes of one-dimensional sums) gives the first moments of the
 // cell-by-cell sums within its rounding bound, on every voxel or a scattered few of them, on a
 // grid narrower than the reach on some axes; and the normals of the direct path on whole

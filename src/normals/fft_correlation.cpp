@@ -359,7 +359,6 @@ void FieldCorrelator::Work::correlate(const Image& image) {
     for (int y = 0; y < Ly; ++y) {
       const std::size_t row = c_.row_ * y + 2 * c_.slab_ * z;
       const double* fr = f + row;
-      const double* kr = k + row;
       double* pr = out + row;
       if (symmetric_) {  // k̂ = sign·R on one part, 0 on the other
         const double sign = symmetric_sign(y, z);
@@ -377,7 +376,10 @@ void FieldCorrelator::Work::correlate(const Image& image) {
             pr[2 * x + 1] = -(fr[2 * x] * gi);
           }
         }
-      } else if (reflected) {
+        continue;
+      }
+      const double* kr = k + row;  // kernel_ is there: not a set_symmetric kernel
+      if (reflected) {
         const int ry = image.reflect == 1 ? (Ly - y) % Ly : y, rz = image.reflect == 2 ? (Lz - z) % Lz : z;
         const double* kq = k + c_.row_ * ry + 2 * c_.slab_ * rz;
         for (int x = 0; x < Hx; ++x) {

@@ -55,7 +55,10 @@ inline std::size_t FeatureSmoothing::gather_neighbours(const ShellRows& rows, co
       return bits.count;
     };
     const std::uint32_t low = expand(static_cast<unsigned>(run & 0xff), j0, b.first);
-    if constexpr (Wide) expand(static_cast<unsigned>(run >> 8 & 0xff), j0 + low, b.first + 8);
+    // Only the ball's middle rows are wider than 8 cells (with a ball of 4, one row of 49): a
+    // branch taken the same way for every voxel.
+    if constexpr (Wide)
+      if (b.half >= 4) expand(static_cast<unsigned>(run >> 8 & 0xff), j0 + low, b.first + 8);
   }
   return n;
 }

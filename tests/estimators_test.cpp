@@ -57,6 +57,15 @@ TEST(Estimators, DefaultOnSmoothShapes) {
   EXPECT_EQ(bowl.flips, 0u);
 }
 
+// Just above the default radius `default` keeps its accuracy: until the Gaussian weight reached
+// σ = 3 (radii below 6), boxes took over from σ = 2 and the lean went uncorrected there, so at
+// r = 5 these measured 2.76°, 2.90° and 2.17° (1.75°, 2.33° and 1.58° since).
+TEST(Estimators, DefaultKeepsItsAccuracyJustAboveTheDefaultRadius) {
+  EXPECT_LE(stats_for(NormalMethod::best, "ellipsoid 14", nullptr, 5.0).mean, 2.0);
+  EXPECT_LE(stats_for(NormalMethod::best, "superellipsoid p4 12x10x8", nullptr, 5.0).mean, 2.6);
+  EXPECT_LE(stats_for(NormalMethod::best, "torus a6", nullptr, 5.0).mean, 2.0);
+}
+
 // At the TS preset radius (1.7) the orientation ball still holds the 26 neighbours: a voxel
 // exposed only at a corner once got an arbitrary sign there (about 6 % of a sphere's voxels
 // flipped with `default`, more with the plane fits).

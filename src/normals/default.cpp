@@ -10,9 +10,9 @@
 // The scale is chosen per voxel (MultiScaleEstimator, below): the largest one that agrees with
 // every finer one. estimate.cpp then smooths the result between neighbours (smoothing.cpp).
 //
-// The weight is separable, w(d) = b(dx)·b(dy)·b(dz). Below σ = 2 (radii below 4, the default
+// The weight is separable, w(d) = b(dx)·b(dy)·b(dz). Below σ = 3 (radii below 6, the default
 // 3.54 and the TS preset 1.7 among them), b is a sampled Gaussian: the product is isotropic, so
-// a curved surface is weighed alike in every direction. From σ = 2 up, b is five box filters in
+// a curved surface is weighed alike in every direction. From σ = 3 up, b is five box filters in
 // a row (a B-spline close to a Gaussian, slightly less round), which makes the moments of the
 // whole grid computable with running sums in a time that does not depend on the radius (the
 // "grid" path); for few voxels or small radii the direct sum over the (2H+1)³ support, or the
@@ -68,10 +68,18 @@ void box_pass(double* line, int begin, int end, int h, std::vector<double>& scra
 
 constexpr int box_count = 5;
 // Below this σ the weight is a sampled Gaussian rather than a cascade of boxes. The boxes are
-// there for the grid path, which pays off only at large radii; at σ = 1.77 (the default radius)
-// the Gaussian measured 0.77° on the spheres against the boxes' 0.87 (slabs 0.89 vs 1.06,
-// superellipsoids 2.14 vs 2.23), the meshes within ±0.05.
-constexpr double small_sigma = 2.0;
+// there for the grid path, which pays off only at large radii; the Gaussian is more accurate,
+// and only with it is the lean toward the curvature's gradient taken off (lean_terms). At
+// σ = 1.77 (the default radius) the Gaussian measured 0.77° on the spheres against the boxes'
+// 0.87 (slabs 0.89 vs 1.06, superellipsoids 2.14 vs 2.23), the meshes within ±0.05. Until
+// session 10 the boxes began at σ = 2, and accuracy fell off a cliff just above r = 4: at
+// r = 4, 5 and 5.9 the Gaussian (this bound) measured ellipsoids 1.28°, 1.34°, 1.48° against the
+// boxes' 1.72°, 2.09°, 2.15°, superellipsoids 1.79°, 1.80°, 1.94° against 2.76°, 2.85°, 2.58°,
+// the shared meshes' RA2 excess 5.47, 5.44, 5.45 against 5.69, 5.53, 5.48, with spheres
+// 0.02–0.06° worse; ta_omcv took as long either way. At σ = 4 (r = 8) the Gaussian is no
+// longer better (spheres 1.08° against 0.79°: its lean correction, σ² times the curvature's
+// gradient, amplifies that gradient's noise), so the boxes take over from σ = 3.
+constexpr double small_sigma = 3.0;
 // Measured on this machine (ta_omcv, one thread): the grid path costs about as much per grid cell
 // as the direct path does per 300 neighbourhood cells of a voxel.
 constexpr double grid_cost_per_cell = 300;
@@ -212,7 +220,7 @@ class MomentScale {
               Summation summation, std::span<const std::array<int, 3>> voxels, unsigned threads)
       : surface_(surface) {
     if (sigma < small_sigma) {
-      // A sampled Gaussian over ±2.5σ (at most 5 cells a side), summed directly or by rows
+      // A sampled Gaussian over ±2.5σ (at most 8 cells a side), summed directly or by rows
       // (the cost model does not choose the grid path, whose running sums need boxes; asked
       // for, it smooths its lines with the tabulated weight).
       reach_ = static_cast<int>(std::ceil(2.5 * sigma));

@@ -103,6 +103,13 @@ TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
   std::uniform_real_distribution<double> unit(0, 1);
   const VoxelGrid shapes[] = {
       box(24, 4, 20),
+      [] {  // a bar with rows of 70 shell voxels, longer than a window can be shifted along
+        VoxelGrid g(72, 6, 7);
+        for (int z = 1; z < 6; ++z)
+          for (int y = 1; y < 5; ++y)
+            for (int x = 1; x < 71; ++x) g.set(x, y, z, {1, 0});
+        return g;
+      }(),
       digitize([](const Vec3& p) { return std::hypot(p[0] - 14.2, p[1] - 13.7, p[2] - 12.4) - 11; }, 29, 28,
                26, [](int, int, int) { return std::uint8_t{1}; }),
       digitize(
@@ -130,10 +137,20 @@ TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
           detail::FeatureSmoothing smoothing(radius, detail::feature_angle_deg, extensions);
           const detail::FeatureSmoothing plain(radius, detail::feature_angle_deg, extensions);
           if (leans) smoothing.correct_leans(&estimates);
+          // The voxels in shell order with one RowCache, as estimate.cpp smooths them: the
+          // windows shifted along each row (over the voxels of share 0 too, which skip the
+          // gathering) give the same bytes as gathered afresh.
+          detail::FeatureSmoothing::RowCache cache;
           for (std::size_t i = 0; i < normals.size(); ++i) {
             const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;  // shares 0 to 1
-            detail::FeatureSmoothing::FaceSums a, b;
+            detail::FeatureSmoothing::FaceSums a, b, c;
             const Vec3 gathered = smoothing.smooth(rows, normals, i, disagreement, &a);
+            ASSERT_EQ(smoothing.smooth(rows, normals, i, disagreement, &c, &cache), gathered)
+                << radius << " " << i;
+            ASSERT_TRUE(a.total == c.total && a.count == c.count && a.smallest_dot == c.smallest_dot &&
+                        std::equal(a.mean, a.mean + 3, c.mean) &&
+                        std::equal(a.second, a.second + 6, c.second))
+                << radius << " " << i;
             if (leans) {
               const Vec3 unleaned = plain.smooth(rows, normals, i, disagreement);
               moved += std::hypot(gathered[0] - unleaned[0], gathered[1] - unleaned[1],

@@ -398,13 +398,14 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   std::vector<Vec3> normals(voxels.size());
   detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::FaceSums face;
+    detail::FeatureSmoothing::RowCache cache;  // the voxels of a chunk in shell order: row by row
     for (std::size_t i = begin; i < end; ++i) {
       const auto k = whole_shell ? i : static_cast<std::size_t>(where[i]);
       if (k >= shell.size()) {
         normals[i] = first[k];
         continue;
       }
-      const Vec3 smoothed = smoothing.smooth(rows, first, k, estimates[k].disagreement, &face);
+      const Vec3 smoothed = smoothing.smooth(rows, first, k, estimates[k].disagreement, &face, &cache);
       normals[i] = smoothing.near_edge(face) ? detail::refit_to_face(face, smoothed) : smoothed;
     }
   });

@@ -112,12 +112,12 @@ void FeatureSmoothing::for_neighbours(const ShellRows& rows, const std::array<in
 
 template <bool Face, bool Popcount>
 Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
-                                       double share, FaceSums* face) const {
+                                       double share, FaceSums* face, RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
   double agreements[gather_capacity + 16];
   const auto& p = rows.shell()[i];
-  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, Popcount>(rows, p, index, cell)
-                                        : gather_neighbours<false, Popcount>(rows, p, index, cell);
+  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, Popcount>(rows, p, index, cell, cache)
+                                        : gather_neighbours<false, Popcount>(rows, p, index, cell, cache);
   const Vec3& own = normals[i];
   // Every voxel of the ball (itself included) weighted as if it were a neighbour; the voxel's
   // own weight is 1 and the others' `share`, which is applied at the end. The conditions are
@@ -180,27 +180,27 @@ Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, const std::vector<
 // POPCNT and about 12 without (measured: smoothing of ta_omcv 8 % faster with it).
 VOXNORM_POPCOUNT_TARGET Vec3 FeatureSmoothing::smooth_popcount(const ShellRows& rows,
                                                                const std::vector<Vec3>& normals,
-                                                               std::size_t i, double share,
-                                                               FaceSums* face) const {
-  return face ? smooth_gathered<true, true>(rows, normals, i, share, face)
-              : smooth_gathered<false, true>(rows, normals, i, share, nullptr);
+                                                               std::size_t i, double share, FaceSums* face,
+                                                               RowCache* cache) const {
+  return face ? smooth_gathered<true, true>(rows, normals, i, share, face, cache)
+              : smooth_gathered<false, true>(rows, normals, i, share, nullptr, cache);
 }
 
 Vec3 FeatureSmoothing::smooth_baseline(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
-                                       double share, FaceSums* face) const {
-  return face ? smooth_gathered<true, false>(rows, normals, i, share, face)
-              : smooth_gathered<false, false>(rows, normals, i, share, nullptr);
+                                       double share, FaceSums* face, RowCache* cache) const {
+  return face ? smooth_gathered<true, false>(rows, normals, i, share, face, cache)
+              : smooth_gathered<false, false>(rows, normals, i, share, nullptr, cache);
 }
 
 Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
-                              double disagreement, FaceSums* face) const {
+                              double disagreement, FaceSums* face, RowCache* cache) const {
   if (widest_run_ <= 16 && ball_cells_ <= gather_capacity) {
     const double share = this->share(disagreement);
     if (face) *face = FaceSums{};
     if (share == 0) return normals[i];
-    if (avx_) return smooth_avx(rows, normals, i, share, face);
-    return popcount_ ? smooth_popcount(rows, normals, i, share, face)
-                     : smooth_baseline(rows, normals, i, share, face);
+    if (avx_) return smooth_avx(rows, normals, i, share, face, cache);
+    return popcount_ ? smooth_popcount(rows, normals, i, share, face, cache)
+                     : smooth_baseline(rows, normals, i, share, face, cache);
   }
   return smooth_walk(rows, normals, i, disagreement, face);
 }

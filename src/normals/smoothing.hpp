@@ -116,12 +116,25 @@ class FeatureSmoothing {
       count = cells;
     }
   };
+  // What smooth() keeps of one voxel's ball for the next voxel of the same grid row: each ball
+  // row's window of shell bits and the index of its first shell voxel. A voxel further along x
+  // shifts them (and counts the bits shifted out) instead of loading each window and counting its
+  // rank anew: the same numbers, about half the gathering's work (most shell voxels follow
+  // another in their row: 78 % on ta_omcv). One per thread, for consecutive calls.
+  struct RowCache {
+    static constexpr std::size_t capacity = 256;  // ball rows (a ball of 4 has 49)
+    int x = 0, y = -1, z = -1;
+    int shifted = 0;  // cells shifted since the windows were loaded
+    std::uint64_t window[capacity];
+    std::uint32_t first[capacity];
+  };
   // The smoothed normal of shell voxel i, from the normals of every shell voxel; `disagreement`
   // (1 − cos) is between its estimates at the chosen and the finest scale. With `face`, also
   // the sums refit_to_face needs.
   // The face sums are gathered only where near_edge() holds (elsewhere total and count are 0).
+  // `cache`, if given, carries the gathering from the previous call (see RowCache).
   Vec3 smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double disagreement,
-              FaceSums* face = nullptr) const;
+              FaceSums* face = nullptr, RowCache* cache = nullptr) const;
   // The same by walking the ball row by row and voxel by voxel, face sums always gathered: what
   // smooth() does for balls wider than its buffers, and its reference in the tests.
   Vec3 smooth_walk(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
@@ -155,21 +168,23 @@ class FeatureSmoothing {
   void for_neighbours(const ShellRows& rows, const std::array<int, 3>& p, Visit visit) const;
   // The shell voxels of the ball around p as (index, cell) pairs in for_neighbours' order,
   // without a branch per row or per voxel (rows of at most 8 cells, or 16 with Wide); their
-  // count. Needs room for ball_cells_ + 16 entries.
+  // count. Needs room for ball_cells_ + 16 entries. With `cache` (ball_rows_ within its
+  // capacity), from the previous voxel's windows when p follows it in its grid row.
   // Inlined into their callers, so that smooth_popcount's instantiations use its instruction set.
   template <bool Wide, bool Popcount>
   [[gnu::always_inline]] inline std::size_t gather_neighbours(const ShellRows& rows,
                                                               const std::array<int, 3>& p,
-                                                              std::uint32_t* index,
-                                                              std::uint32_t* cell) const;
+                                                              std::uint32_t* index, std::uint32_t* cell,
+                                                              RowCache* cache) const;
   template <bool Face, bool Popcount>
   [[gnu::always_inline]] inline Vec3 smooth_gathered(const ShellRows& rows, const std::vector<Vec3>& normals,
-                                                     std::size_t i, double share, FaceSums* face) const;
+                                                     std::size_t i, double share, FaceSums* face,
+                                                     RowCache* cache) const;
   // smooth_gathered on processors with POPCNT (x86-64: not in the baseline; elsewhere always).
   Vec3 smooth_popcount(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double share,
-                       FaceSums* face) const;
+                       FaceSums* face, RowCache* cache) const;
   Vec3 smooth_baseline(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double share,
-                       FaceSums* face) const;
+                       FaceSums* face, RowCache* cache) const;
   // The same with four neighbours at a time in AVX vectors (smoothing_avx.cpp).
 #if defined(__x86_64__) || defined(__i386__)
 #define VOXNORM_SMOOTHING_AVX_TARGET __attribute__((target("avx,popcnt")))
@@ -177,7 +192,8 @@ class FeatureSmoothing {
 #define VOXNORM_SMOOTHING_AVX_TARGET
 #endif
   VOXNORM_SMOOTHING_AVX_TARGET Vec3 smooth_avx(const ShellRows& rows, const std::vector<Vec3>& normals,
-                                               std::size_t i, double share, FaceSums* face) const;
+                                               std::size_t i, double share, FaceSums* face,
+                                               RowCache* cache) const;
   // The lean fit's sums over the neighbours that take part: Σ v·(1, d, d dᵀ), Σ v·h·(1, d), Σ v·h²
   // and Σ v² (v the cell's spatial weight, h the neighbour's curvature), and adding one
   // neighbour (the same operations in every way of smoothing: the same numbers).
@@ -205,8 +221,8 @@ class FeatureSmoothing {
   std::size_t ball_cells_ = 0;
   // gather_neighbours' buffers: balls of up to 512 cells (radius up to about 4.9; wider ones walk).
   static constexpr std::size_t gather_capacity = 512;
-  std::vector<int> half_width_;                        // by row offset (dz, dy)
-  std::vector<std::uint64_t> row_mask_;                // by row offset: the 2·half + 1 bits of the row's run
+  std::vector<int> half_width_;          // by row offset (dz, dy)
+  std::vector<std::uint64_t> row_mask_;  // by row offset: the 2·half + 1 bits of the row's run
   // Per cell of the ball, row by row (row_first_: a row offset's first cell, dx = −half), the
   // spatial weight v and what a face neighbour there adds to FaceSums: v, v·d, v·dᵢ·dⱼ.
   static constexpr std::size_t terms_per_cell = 10;

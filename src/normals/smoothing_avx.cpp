@@ -85,13 +85,13 @@ __attribute__((target("avx"), noinline)) void lean_sums_avx(const double* terms,
 
 VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& rows,
                                                                const std::vector<Vec3>& normals,
-                                                               std::size_t i, double share,
-                                                               FaceSums* face) const {
+                                                               std::size_t i, double share, FaceSums* face,
+                                                               RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
   alignas(32) double agreements[gather_capacity + 16];
   const auto& p = rows.shell()[i];
-  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, true>(rows, p, index, cell)
-                                        : gather_neighbours<false, true>(rows, p, index, cell);
+  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, true>(rows, p, index, cell, cache)
+                                        : gather_neighbours<false, true>(rows, p, index, cell, cache);
   // Up to three entries past the last: the voxel itself, weight 0.
   for (std::size_t e = n; e < n + 3; ++e) index[e] = static_cast<std::uint32_t>(i), cell[e] = 0;
   const Vec3& own = normals[i];
@@ -178,8 +178,8 @@ VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& 
 #else
 
 Vec3 FeatureSmoothing::smooth_avx(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
-                                  double share, FaceSums* face) const {
-  return smooth_popcount(rows, normals, i, share, face);
+                                  double share, FaceSums* face, RowCache* cache) const {
+  return smooth_popcount(rows, normals, i, share, face, cache);
 }
 
 #endif

@@ -25,19 +25,47 @@ inline constexpr std::array<ByteBits, 256> byte_bits = [] {
 
 template <bool Wide, bool Popcount>
 inline std::size_t FeatureSmoothing::gather_neighbours(const ShellRows& rows, const std::array<int, 3>& p,
-                                                       std::uint32_t* index, std::uint32_t* cell) const {
+                                                       std::uint32_t* index, std::uint32_t* cell,
+                                                       RowCache* cache) const {
   // A row's shell voxels within ±half of p.x are one window's bits, and their indices are
   // consecutive from first_in(); each byte of bits becomes up to 8 entries written at once, of
   // which the count of its set bits are kept (the next row's overwrite the rest).
   std::size_t n = 0;
   const unsigned ny = static_cast<unsigned>(rows.ny()), nz = static_cast<unsigned>(rows.nz());
-  for (const BallRow& b : ball_rows_) {
-    const int y = p[1] + b.dy, z = p[2] + b.dz;
-    if (static_cast<unsigned>(y) >= ny || static_cast<unsigned>(z) >= nz) continue;
-    const std::size_t r = rows.row(y, z);
-    const int x0 = p[0] - b.half;
-    const std::uint64_t run = rows.window_in(r, x0) & b.mask;
-    const auto j0 = static_cast<std::uint32_t>(rows.first_in<Popcount>(r, x0));
+  if (cache && ball_rows_.size() > RowCache::capacity) cache = nullptr;
+  // Further along the cached voxel's grid row, by `step` cells, while the windows loaded for it
+  // still hold the widest run (window_cells − the cells shifted out).
+  const int step = cache && p[1] == cache->y && p[2] == cache->z ? p[0] - cache->x : 0;
+  const bool shift = step > 0 && cache->shifted + step <= ShellRows::window_cells - widest_run_;
+  if (cache) {
+    cache->shifted = shift ? cache->shifted + step : 0;
+    cache->x = p[0], cache->y = p[1], cache->z = p[2];
+  }
+  const std::uint64_t below_step = shift ? (std::uint64_t{2} << (step - 1)) - 1 : 0;  // step < 56
+  for (std::size_t k = 0; k < ball_rows_.size(); ++k) {
+    const BallRow& b = ball_rows_[k];
+    std::uint64_t window;
+    std::uint32_t j0;
+    if (shift) {
+      // The cells shifted out are the shell voxels before the new window's first cell.
+      const std::uint64_t old = cache->window[k];
+      const std::uint64_t out = old & below_step;
+      j0 = cache->first[k] +
+           static_cast<std::uint32_t>(Popcount ? __builtin_popcountll(out) : ShellRows::bit_count(out));
+      window = old >> step;
+    } else {
+      const int y = p[1] + b.dy, z = p[2] + b.dz;
+      if (static_cast<unsigned>(y) >= ny || static_cast<unsigned>(z) >= nz) {
+        if (cache) cache->window[k] = 0, cache->first[k] = 0;  // no cells: none to shift in
+        continue;
+      }
+      const std::size_t r = rows.row(y, z);
+      const int x0 = p[0] - b.half;
+      window = rows.window_in(r, x0);
+      j0 = static_cast<std::uint32_t>(rows.first_in<Popcount>(r, x0));
+    }
+    if (cache) cache->window[k] = window, cache->first[k] = j0;
+    const std::uint64_t run = window & b.mask;
     auto expand = [&](unsigned byte, std::uint32_t j, std::uint32_t c) {
       // Four lanes a vector (GCC/Clang vector extensions): 8 entries in four adds and stores.
       typedef std::uint32_t U32x4 __attribute__((vector_size(16)));

@@ -349,14 +349,18 @@ int main(int argc, char** argv) {
     const std::string tmp = "/tmp/voxnorm-bench-" + std::to_string(getpid());
     std::filesystem::create_directories(tmp);
     const std::string model = (dir / (models[0] + ".vxl")).string();
+    // A pair takes some 20 ms, and on this shared machine one run's time can double: more pairs
+    // than the compute cases get (41; 7 pairs once gave 3.0 and 3.4 on the same build).
+    const int process_pairs = quick ? 5 : 41;
     std::vector<double> normals_ms, convert_ms;
-    for (int i = 0; i < repeats; ++i) {
+    for (int i = 0; i < process_pairs; ++i) {
       normals_ms.push_back(run_program_ms({cli, "normals", model, "-o", tmp + "/n.vxl", "--force"}));
       convert_ms.push_back(run_program_ms({cli, "convert", model, "-o", tmp + "/c.vxl", "--force"}));
     }
     md << "| `voxnorm normals` ÷ `voxnorm convert`, " << models[0] << ", whole process | "
        << fmt("%.2f", median(normals_ms) / median(convert_ms)) << " (" << fmt("%.1f", median(normals_ms))
-       << " / " << fmt("%.1f ms", median(convert_ms)) << ") | ≤ 3 | ≤ 1.5 |\n";
+       << " / " << fmt("%.1f ms", median(convert_ms)) << ", medians of " << process_pairs
+       << " interleaved pairs) | ≤ 3 | ≤ 1.5 |\n";
     std::vector<double> all_ms;
     for (int i = 0; i < 3; ++i)
       all_ms.push_back(run_program_ms({cli, "normals", dir.string(), "--out-dir", tmp + "/all", "--force"}));

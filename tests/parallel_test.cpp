@@ -1,5 +1,7 @@
 // detail::parallel_for and its thread pool, and the rule that the thread count never changes a
 // result (recompute_section_normals gives the same bytes for any count).
+#include "common/parallel.hpp"
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -7,9 +9,10 @@
 #include <cmath>
 #include <thread>
 
-#include "common/parallel.hpp"
 #include "test_support.hpp"
 #include "voxnorm/normals.hpp"
+#include "voxnorm/shapes.hpp"
+#include "voxnorm/surface.hpp"
 
 namespace voxnorm {
 namespace {
@@ -29,7 +32,8 @@ bool covers_once(std::size_t count, unsigned threads, std::size_t min_per_thread
 TEST(ParallelFor, CoversEveryItemOnce) {
   for (std::size_t count : {0, 1, 2, 7, 100, 1000, 12345})
     for (unsigned threads : {0u, 1u, 2u, 3u, 8u, 100u})
-      for (std::size_t min : {0, 1, 16, 1000}) EXPECT_TRUE(covers_once(count, threads, min)) << count << " " << threads << " " << min;
+      for (std::size_t min : {0, 1, 16, 1000})
+        EXPECT_TRUE(covers_once(count, threads, min)) << count << " " << threads << " " << min;
 }
 
 TEST(ParallelFor, ConcurrentAndNestedCallers) {
@@ -74,7 +78,8 @@ Section test_section() {
   for (int z = 0; z < s.grid.nz(); ++z)
     for (int y = 0; y < s.grid.ny(); ++y)
       for (int x = 0; x < s.grid.nx(); ++x)
-        if (s.grid.solid(x, y, z)) s.grid.at(x, y, z).normal = static_cast<std::uint8_t>((x * 7 + y * 3 + z) % 250);
+        if (s.grid.solid(x, y, z))
+          s.grid.at(x, y, z).normal = static_cast<std::uint8_t>((x * 7 + y * 3 + z) % 250);
   s.normal_type = 4;
   return s;
 }
@@ -94,7 +99,8 @@ TEST(ParallelFor, RecomputedNormalsDoNotDependOnTheThreadCount) {
           options.threads = threads;
           Section many = original;
           const SectionNormalStats b = recompute_section_normals(many, *table, options, only_missing);
-          SCOPED_TRACE(std::string(normal_method_name(method)) + " " + table->name() + " threads " + std::to_string(threads));
+          SCOPED_TRACE(std::string(normal_method_name(method)) + " " + table->name() + " threads " +
+                       std::to_string(threads));
           EXPECT_EQ(b.voxels, a.voxels);
           EXPECT_EQ(b.surface_voxels, a.surface_voxels);
           EXPECT_EQ(b.recomputed, a.recomputed);
@@ -103,6 +109,43 @@ TEST(ParallelFor, RecomputedNormalsDoNotDependOnTheThreadCount) {
           EXPECT_EQ(many.normal_type, one.normal_type);
         }
       }
+}
+
+// Every method, on every thread count, at radii where a method's cost model weighs one way of
+// summing against another: the choice must not depend on the threads (the ways differ in
+// rounding). Until session 10 `gaussian` weighed its grid path's cost divided by the threads and
+// chose it on two threads but not on one here (found by fuzz_normals: this is its input, a
+// 16 × 12 × 16 grid whose first 360 cells take these bits).
+TEST(ParallelFor, EveryMethodsNormalsDoNotDependOnTheThreadCount) {
+  const unsigned char bits[] = {0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65,
+                                0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65,
+                                0x65, 0x65, 0x65, 0x65, 0x65, 0x66, 0x65, 0x65, 0x65, 0x65, 0x65, 0x65,
+                                0x65, 0x65, 0x65, 0xff, 0x65, 0xaf, 0xff, 0x56, 0x5d};
+  VoxelGrid fuzzed(16, 12, 16);
+  for (std::size_t bit = 0; bit < 8 * sizeof bits; ++bit)
+    if (bits[bit / 8] >> (bit % 8) & 1)
+      fuzzed.set(static_cast<int>(bit % 16), static_cast<int>(bit / 16 % 12), static_cast<int>(bit / 192),
+                 {1, 0});
+  const VoxelGrid ball =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 9.3, p[1] - 8.8, p[2] - 9.1) - 7; }, 19, 18, 19,
+               [](int, int, int) { return std::uint8_t{1}; });
+  for (const VoxelGrid* grid : {static_cast<const VoxelGrid*>(&fuzzed), static_cast<const VoxelGrid*>(&ball)})
+    for (const ShellPolicy shell : {ShellPolicy::face, ShellPolicy::shell26}) {
+      const Surface surface(*grid, shell, 1);
+      for (const NormalMethod method : all_normal_methods())
+        for (const double radius : {3.54, 7.3125, 12.0}) {
+          NormalOptions options;
+          options.method = method;
+          options.radius = radius;
+          options.threads = 1;
+          const std::vector<Vec3> one = estimate_normals(surface, surface.shell(), options);
+          for (const unsigned threads : {2u, 3u}) {
+            options.threads = threads;
+            EXPECT_TRUE(estimate_normals(surface, surface.shell(), options) == one)
+                << normal_method_name(method) << " r " << radius << " threads " << threads;
+          }
+        }
+    }
 }
 
 }  // namespace

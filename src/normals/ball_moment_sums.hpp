@@ -94,7 +94,7 @@ class BallMomentSums {
   // is cheaper than their direct sums for `voxels` voxels (a row of the ball at about 17 ns with
   // the bit rows, measured on ta_omcv; beyond them a cell at about 3 ns).
   static bool wanted(const Surface& surface, double radius, Summation summation, bool rows_usable,
-                     std::size_t voxels, unsigned threads) {
+                     std::size_t voxels) {
     if (voxels == 0) return false;
     if (summation != Summation::automatic) return summation == Summation::fft && KernelSums::available();
     if (covers_grid(surface, radius)) return true;
@@ -104,7 +104,7 @@ class BallMomentSums {
                                          : double(ball_offset_count(radius, {limit, limit, limit})) * 3;
     const std::array<int, 3> n{surface.nx(), surface.ny(), surface.nz()};
     return double(voxels) * per_voxel >
-           KernelSums::cost_ns(n, KernelSums::clipped_reach(surface, radius), 10, threads);
+           KernelSums::cost_ns(n, KernelSums::clipped_reach(surface, radius), 10);
   }
 
  private:

@@ -23,7 +23,7 @@ class CovarianceEstimator : public Estimator {
         bits_(surface, threads),
         rows_(radius, false),
         outside_(bits_, surface, orientation_radius(radius)) {
-    if (BallMomentSums::wanted(surface, radius, summation, rows_.usable(), voxels.size(), threads)) {
+    if (BallMomentSums::wanted(surface, radius, summation, rows_.usable(), voxels.size())) {
       const auto inside = cell_field(surface, [&](int x, int y, int z) { return surface.inside(x, y, z); });
       fft_.emplace(surface, radius, inside, voxels, threads);
     }

@@ -31,7 +31,7 @@ class CubedEstimator : public Estimator {
     bool fft = summation == Summation::fft;
     if (summation == Summation::automatic)
       fft = double(voxels.size()) * double(ball_offset_count(radius, reach)) * direct_ns_per_cell >
-            KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 6, threads);
+            KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 6);
     if (!fft || !KernelSums::available() || voxels.empty()) return;  // the ball is listed when first needed
     // The kernels' magnitudes on the octant: k_a (odd on a) for the sums, |k_a| for the magnitudes.
     std::vector<SymmetricKernel> kernels(6);

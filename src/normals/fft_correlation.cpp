@@ -70,13 +70,22 @@ std::array<int, 3> FieldCorrelator::padded_size(std::array<int, 3> n, std::array
   return size;
 }
 
-double FieldCorrelator::cost_ns(std::array<int, 3> n, std::array<int, 3> reach, double transforms,
-                                unsigned threads) {
+namespace {
+constexpr double memory_limit_bytes = 2e9;
+}
+
+double FieldCorrelator::cost_ns(std::array<int, 3> n, std::array<int, 3> reach, double transforms) {
   const auto L = padded_size(n, reach);
   const double cells = double(L[0]) * L[1] * L[2];
-  const double workers = std::max(1u, threads == 0 ? std::thread::hardware_concurrency() : threads);
-  if (cells * 8 * (1 + 2 * workers) >= 2e9) return std::numeric_limits<double>::infinity();
+  if (cells * 8 * 3 >= memory_limit_bytes) return std::numeric_limits<double>::infinity();
   return transforms * cells * std::log2(std::max(cells, 2.0)) * 0.3 + 3e6;
+}
+
+unsigned FieldCorrelator::max_workers(std::array<int, 3> n, std::array<int, 3> reach) {
+  const auto L = padded_size(n, reach);
+  const double cells = double(L[0]) * L[1] * L[2];
+  const double fit = std::floor((memory_limit_bytes / (8 * cells) - 1) / 2);
+  return fit >= 64 ? 64u : std::max(1u, static_cast<unsigned>(fit));
 }
 
 // The 3-D transforms as passes of 1-D transforms, in place. Layout: a real row holds 2·Hx doubles

@@ -41,8 +41,13 @@ class FieldCorrelator {
   // Estimated cost on one core, in nanoseconds, of `transforms` transform-sized passes over the
   // padded grid (0.3 ns per N·log2(N), N its cells, measured on this machine with `tangent` on
   // ta_omcv and vengi_cc, r = 3.54 to 100), plus 3 ms of planning and allocation; infinite when
-  // the field's spectrum and two arrays per thread (8 bytes a cell each) would take 2 GB or more.
-  static double cost_ns(std::array<int, 3> n, std::array<int, 3> reach, double transforms, unsigned threads);
+  // the field's spectrum and one Work's two arrays (8 bytes a cell each) would take 2 GB or more.
+  // Not a function of the thread count: the summation a method chooses must not be, since the
+  // ways of summing differ in rounding and the normals must not depend on the threads.
+  static double cost_ns(std::array<int, 3> n, std::array<int, 3> reach, double transforms);
+  // How many Works fit beside the field's spectrum within those 2 GB (at least 1): the most
+  // threads may run correlations at once.
+  static unsigned max_workers(std::array<int, 3> n, std::array<int, 3> reach);
   std::array<int, 3> padded() const { return size_; }
 
   // A kernel's spectrum k̂ and the correlations with its images. Each thread has its own Work

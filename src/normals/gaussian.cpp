@@ -41,8 +41,8 @@ class GaussianEstimator : public Estimator {
           double(voxels.size()) *
           (sums_->usable() ? side * side * row_ns
                            : double(2 * reach[0] + 1) * (2 * reach[1] + 1) * (2 * reach[2] + 1) * cell_ns);
-      const double by_grid = SeparableFirstMoments::cost_ns(surface, reach_, voxels.size(), threads);
-      const double by_fft = KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 3, threads);
+      const double by_grid = SeparableFirstMoments::cost_ns(surface, reach_, voxels.size());
+      const double by_fft = KernelSums::cost_ns({n[0], n[1], n[2]}, reach, 3);
       grid = by_grid < std::min(direct, by_fft);
       fft = !grid && by_fft < direct;
     }

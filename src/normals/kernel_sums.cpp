@@ -21,14 +21,13 @@ bool KernelSums::available() {
 #endif
 }
 
-double KernelSums::cost_ns(std::array<int, 3> n, std::array<int, 3> reach, std::size_t kernels,
-                           unsigned threads) {
+double KernelSums::cost_ns(std::array<int, 3> n, std::array<int, 3> reach, std::size_t kernels) {
 #if VOXNORM_HAVE_FFTW
   // Measured on ta_omcv at r = 100 (160 × 60 × 75, 4.2 ms a transform): the field's transform
   // costs about 0.7 of one, each kernel's spectrum (set_symmetric) and correlation together 1.3.
-  return FieldCorrelator::cost_ns(n, reach, 0.7 + 1.3 * double(kernels), threads);
+  return FieldCorrelator::cost_ns(n, reach, 0.7 + 1.3 * double(kernels));
 #else
-  (void)n, (void)reach, (void)kernels, (void)threads;
+  (void)n, (void)reach, (void)kernels;
   return std::numeric_limits<double>::infinity();
 #endif
 }
@@ -71,15 +70,17 @@ KernelSums::KernelSums(const Surface& surface, const std::vector<double>& field,
                                   (2 * field_l2 * l1 + field_l1 * std::sqrt(l2)));
   }
   // One kernel a job, each thread with its own working memory (allocated here, on the calling
-  // thread, and kept for all the jobs).
+  // thread, and kept for all the jobs): as many threads as there are Works, at most as many as
+  // fit in memory (which of them sums a kernel does not change its bytes).
   const unsigned workers =
-      std::max(1u, std::min<unsigned>(threads == 0 ? std::thread::hardware_concurrency() : threads,
-                                      static_cast<unsigned>(std::max<std::size_t>(1, kernels.size()))));
+      std::max(1u, std::min({threads == 0 ? std::thread::hardware_concurrency() : threads,
+                             static_cast<unsigned>(std::max<std::size_t>(1, kernels.size())),
+                             FieldCorrelator::max_workers(n, reach)}));
   std::mutex pool_mutex;
   std::vector<std::unique_ptr<FieldCorrelator::Work>> pool;
   for (unsigned t = 0; t < workers; ++t) pool.push_back(std::make_unique<FieldCorrelator::Work>(correlator));
   using Parity = FieldCorrelator::Work::Parity;
-  parallel_for(kernels.size(), threads, 1, [&](std::size_t begin, std::size_t end) {
+  parallel_for(kernels.size(), workers, 1, [&](std::size_t begin, std::size_t end) {
     std::unique_ptr<FieldCorrelator::Work> work;
     {
       const std::lock_guard<std::mutex> lock(pool_mutex);

@@ -52,10 +52,10 @@ class KernelSums {
   double noise() const { return noise_; }
 
   // Estimated cost on one core, in nanoseconds, of summing `kernels` kernels over a grid of `n`
-  // cells a side with half-widths `reach` on `threads` (the padded grid's transforms, whatever
-  // the radius; infinite without FFTW or beyond the memory limit of FieldCorrelator::cost_ns).
-  static double cost_ns(std::array<int, 3> n, std::array<int, 3> reach, std::size_t kernels,
-                        unsigned threads);
+  // cells a side with half-widths `reach` (the padded grid's transforms, whatever the radius;
+  // infinite without FFTW or beyond the memory limit of FieldCorrelator::cost_ns). Not a
+  // function of the thread count (see there).
+  static double cost_ns(std::array<int, 3> n, std::array<int, 3> reach, std::size_t kernels);
 
   // ⌊radius⌋ on each axis, at most the grid's size − 1 there (offsets beyond never meet a cell).
   static std::array<int, 3> clipped_reach(const Surface& surface, double radius);

@@ -25,7 +25,7 @@ class PcaEstimator : public Estimator {
         rows_(radius, true),
         occupancy_(surface, threads),
         outside_(occupancy_, surface, orientation_radius(radius)) {
-    if (BallMomentSums::wanted(surface, radius, summation, rows_.usable(), voxels.size(), threads)) {
+    if (BallMomentSums::wanted(surface, radius, summation, rows_.usable(), voxels.size())) {
       const auto exposed = cell_field(surface, [&](int x, int y, int z) { return face_exposed(x, y, z); });
       fft_.emplace(surface, radius, exposed, voxels, threads);
     }

@@ -110,15 +110,14 @@ int SeparableFirstMoments::slot(int x, int y, int z) const {
                    (static_cast<std::size_t>(y) + static_cast<std::size_t>(ny_) * z)];
 }
 
-double SeparableFirstMoments::cost_ns(const Surface& surface, int reach, std::size_t voxels,
-                                      unsigned threads) {
+double SeparableFirstMoments::cost_ns(const Surface& surface, int reach, std::size_t voxels) {
   const double nx = surface.nx(), ny = surface.ny(), nz = surface.nz();
   const double v = static_cast<double>(voxels);
   const double planes = std::min(nz, v), rows = std::min(ny * nz, v);
   const double vector_taps =
       planes * nx * ny * 2 * taps(reach, surface.nz()) + rows * nx * 3 * taps(reach, surface.ny());
   const double voxel_taps = v * 3 * taps(reach, surface.nx());
-  return (0.25 * vector_taps + 0.8 * voxel_taps) / std::max(1u, threads) + 2e5;  // + set-up
+  return 0.25 * vector_taps + 0.8 * voxel_taps + 2e5;  // + set-up
 }
 
 }  // namespace voxnorm::detail

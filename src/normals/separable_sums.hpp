@@ -29,11 +29,12 @@ class SeparableFirstMoments {
   // A bound on |these sums − the direct sums| (rounding of sums of products of the weights).
   double noise() const { return noise_; }
 
-  // Estimated cost in nanoseconds on `threads` of the passes for `voxels` voxels (as many planes
+  // Estimated cost in nanoseconds on one core of the passes for `voxels` voxels (as many planes
   // and rows as they could hold): 0.25 ns a tap over the planes and rows (vector loops), 0.8 ns
   // a tap at the voxels, and 0.2 ms to set up (ta_omcv, one thread: 1.3 ms at r = 3.54, 5.3 ms
-  // at r = 100, one run each).
-  static double cost_ns(const Surface& surface, int reach, std::size_t voxels, unsigned threads);
+  // at r = 100, one run each). Not a function of the thread count, like the costs it is
+  // compared with: the way of summing must not change with the threads (it changes rounding).
+  static double cost_ns(const Surface& surface, int reach, std::size_t voxels);
 
  private:
   int nx_, ny_, nz_;

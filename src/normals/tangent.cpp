@@ -124,8 +124,8 @@ TangentPlaneEstimator::TangentPlaneEstimator(const Surface& surface, double radi
           box *= std::min(reach_[a], v[a]) + std::min(reach_[a], n[a] - 1 - v[a]) + 1;
         visits += box;
       }
-      use_fft = visits * direct_ns_per_cell >
-                FieldCorrelator::cost_ns({n[0], n[1], n[2]}, reach_, fft_transforms, threads);
+      use_fft =
+          visits * direct_ns_per_cell > FieldCorrelator::cost_ns({n[0], n[1], n[2]}, reach_, fft_transforms);
     }
 #endif
     if (use_fft) strategy_ = Summation::fft;
@@ -309,8 +309,11 @@ std::vector<TangentSums> TangentPlaneEstimator::fft_sums(std::span<const std::ar
   // Working memory per thread, allocated here on the calling thread (so that it comes from this
   // thread's malloc arena, which keeps it for the next call) and kept for both passes: fresh
   // pages cost more than the arithmetic.
+  // As many threads as Works (at most the jobs, and as many as fit in memory): a thread without
+  // one would find the pool empty.
   const unsigned workers =
-      std::max(1u, std::min(threads == 0 ? std::thread::hardware_concurrency() : threads, 9u));
+      std::max(1u, std::min({threads == 0 ? std::thread::hardware_concurrency() : threads, 12u,
+                             FieldCorrelator::max_workers(n, reach_)}));
   std::mutex pool_mutex;
   std::vector<std::unique_ptr<FieldCorrelator::Work>> pool;
   for (unsigned t = 0; t < workers; ++t) pool.push_back(std::make_unique<FieldCorrelator::Work>(correlator));
@@ -356,7 +359,7 @@ std::vector<TangentSums> TangentPlaneEstimator::fft_sums(std::span<const std::ar
   std::array<std::vector<std::array<Vec3, 2>>, 3> candidates;
   if (axes.empty())
     for (auto& c : candidates) c.resize(voxels.size());
-  parallel_for(jobs.size(), threads, 1, [&](std::size_t begin, std::size_t end) {
+  parallel_for(jobs.size(), workers, 1, [&](std::size_t begin, std::size_t end) {
     auto held = acquire();
     FieldCorrelator::Work& work = *held;
     for (std::size_t j = begin; j < end; ++j) {

@@ -148,5 +148,27 @@ TEST(ParallelFor, EveryMethodsNormalsDoNotDependOnTheThreadCount) {
     }
 }
 
+// More threads than a pass has jobs or than the machine has cores give the same normals.
+// `tangent`'s FFT pass once kept 9 working arrays for up to 12 jobs, so a 10th thread working at
+// the same moment would have found none (16 cores and --threads 0); on this 2-core machine the
+// threads rarely overlap that much, so this checks the results rather than reproducing that.
+TEST(ParallelFor, ManyThreadsOnTheFftPasses) {
+  if (!summation_available(Summation::fft)) GTEST_SKIP() << "built without FFTW";
+  const VoxelGrid ball =
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 9.3, p[1] - 8.8, p[2] - 9.1) - 7; }, 19, 18, 19,
+               [](int, int, int) { return std::uint8_t{1}; });
+  const Surface surface(ball, ShellPolicy::shell26, 1);
+  for (const NormalMethod method : {NormalMethod::tangent, NormalMethod::cubed, NormalMethod::covariance}) {
+    NormalOptions options;
+    options.method = method;
+    options.radius = 9;
+    options.summation = Summation::fft;
+    options.threads = 1;
+    const std::vector<Vec3> one = estimate_normals(surface, surface.shell(), options);
+    options.threads = 16;
+    EXPECT_TRUE(estimate_normals(surface, surface.shell(), options) == one) << normal_method_name(method);
+  }
+}
+
 }  // namespace
 }  // namespace voxnorm

@@ -126,6 +126,21 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
   EXPECT_LE(by_family["cube-corner"].raw.max, 2.0);
 }
 
+// Where the air a voxel touches lies on both sides of the plane or in it (thin parts, rims,
+// blade edges), `default` takes the plane's side from the first moment (MomentScale::normal_from).
+// When the whole orientation ball's outside cells decided there, rotor measured 55 flips (39
+// since; cow 30 → 28). On the shared meshes, when they are there.
+TEST(Estimators, DefaultSidesOfThinPartsOnTheSharedRotor) {
+  VOXNORM_REQUIRE_SHARED("meshes");
+  const std::filesystem::path rotor = shared_dir / "rotor.off";
+  if (!std::filesystem::exists(rotor)) GTEST_SKIP() << "rotor.off not in the shared meshes";
+  const NormalMethod best[] = {NormalMethod::best};
+  const std::vector<EvaluationRow> rows = evaluate({voxelize_mesh(read_off(rotor), 64, "rotor")}, best, 3.54);
+  ASSERT_EQ(rows.size(), 1u);
+  std::printf("default on rotor: mean %.2f, flips %zu\n", rows[0].raw.mean, rows[0].raw.flips);
+  EXPECT_LE(rows[0].raw.flips, 45u);
+}
+
 TEST(Estimators, DefaultOnPlatesAndCubes) {
   EXPECT_LE(stats_for(NormalMethod::best, "plate 24x24x1").max, 1e-6);  // the plate normal, exactly
   const ErrorStats faces = stats_for(NormalMethod::best, "cube 20 faces");

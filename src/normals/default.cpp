@@ -467,11 +467,24 @@ class MomentScale {
       const int a = pairs[k][0], b = pairs[k][1];
       covariance[3 * a + b] = covariance[3 * b + a] = m.second[k] / m.mass - mean[a] * mean[b];
     }
-    // The sign comes from the outside cells around the voxel, never from the mass moment: on a
-    // thin curved shell the moment leans toward the convex side whichever side the voxel is on.
+    // The sign: where the air the voxel touches lies on one side of the plane, clearly along its
+    // normal, that side (side_of_neighbours), never the mass moment's: on a shell a few voxels
+    // thick the moment leans toward the convex side whichever side the voxel is on. Where that
+    // air does not tell (it lies on both sides, a part one voxel thick, or in the plane, the rim
+    // of a plate or a blade's edge), the first moment does: it points away from the solid the
+    // weight sees, so its side of the plane holds less of it. The ball's outside cells decide
+    // only what neither does (a moment in the plane). Measured (session 10) against the ball's
+    // cells deciding both of those cases: flips on the shared meshes 97 → 79 (rotor 55 → 39), on
+    // the 29 held-out meshes 351 → 341, the same at r = 5 to 12; bowls 1.59 → 1.61°.
     if (!gathered) outside_->gather_neighbours(x, y, z, outside);
     gathered = true;
-    const Vec3 plane_normal = outside_->orient(x, y, z, smallest_eigenvector(covariance), outside);
+    const Vec3 axis = smallest_eigenvector(covariance);
+    const Vec3 reversed{-axis[0], -axis[1], -axis[2]};
+    const double along = dot(axis, mass_normal);
+    const int side = side_of_neighbours(outside.neighbours, axis);
+    const Vec3 plane_normal = side != 0    ? (side > 0 ? axis : reversed)
+                              : along != 0 ? (along > 0 ? axis : reversed)
+                                           : outside_->orient(x, y, z, axis, outside);
     if (dot(plane_normal, mass_normal) <= 0) return plane_normal;
     const Vec3 mixed{blend * mass_normal[0] + (1 - blend) * plane_normal[0],
                      blend * mass_normal[1] + (1 - blend) * plane_normal[1],

@@ -350,7 +350,7 @@ int main(int argc, char** argv) {
     std::filesystem::create_directories(tmp);
     const std::string model = (dir / (models[0] + ".vxl")).string();
     // A pair takes some 20 ms, and on this shared machine one run's time can double: more pairs
-    // than the compute cases get (41; 7 pairs once gave 3.0 and 3.4 on the same build).
+    // than the compute cases get (41; even so, one build measured 2.88 and 3.35 an hour apart).
     const int process_pairs = quick ? 5 : 41;
     std::vector<double> normals_ms, convert_ms;
     for (int i = 0; i < process_pairs; ++i) {

@@ -71,20 +71,24 @@ std::array<int, 3> FieldCorrelator::padded_size(std::array<int, 3> n, std::array
 }
 
 namespace {
-constexpr double memory_limit_bytes = 2e9;
+// How many Works (two arrays of 8 bytes a cell each) fit beside the field's spectrum (one such
+// array) within 2 GB on the padded grid of `n` and `reach`; below 1, not even one.
+double fitting_works(std::array<int, 3> n, std::array<int, 3> reach) {
+  const auto L = FieldCorrelator::padded_size(n, reach);
+  const double cells = double(L[0]) * L[1] * L[2];
+  return std::floor((2e9 / (8 * cells) - 1) / 2);
 }
+}  // namespace
 
 double FieldCorrelator::cost_ns(std::array<int, 3> n, std::array<int, 3> reach, double transforms) {
+  if (fitting_works(n, reach) < 1) return std::numeric_limits<double>::infinity();
   const auto L = padded_size(n, reach);
   const double cells = double(L[0]) * L[1] * L[2];
-  if (cells * 8 * 3 >= memory_limit_bytes) return std::numeric_limits<double>::infinity();
   return transforms * cells * std::log2(std::max(cells, 2.0)) * 0.3 + 3e6;
 }
 
 unsigned FieldCorrelator::max_workers(std::array<int, 3> n, std::array<int, 3> reach) {
-  const auto L = padded_size(n, reach);
-  const double cells = double(L[0]) * L[1] * L[2];
-  const double fit = std::floor((memory_limit_bytes / (8 * cells) - 1) / 2);
+  const double fit = fitting_works(n, reach);
   return fit >= 64 ? 64u : std::max(1u, static_cast<unsigned>(fit));
 }
 

@@ -16,6 +16,7 @@
 #include <fstream>
 #include <functional>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 #include "bench_cases.hpp"
@@ -157,6 +158,33 @@ Case compute(const Model& model, NormalMethod method, double radius, unsigned th
                       .surface_voxels;
             }
             return surface;
+          }};
+}
+
+// The machine's own scaling, to read the 2-thread ratio against: a chain of multiply-adds (no
+// memory traffic, nothing serial) about as long as the normals of a Kirov-size model on one
+// thread (some 12 ms here), on the calling thread alone or in halves with one std::thread (whose
+// start, some 50 µs, counts). With two free cores it gives 0.50; on this shared machine a
+// stand-alone run of the same loop measured 0.50–0.58 (session 11): what a ratio shows above
+// 0.50 is partly the machine's, up to this row.
+Case arithmetic(unsigned threads) {
+  return {[] {},
+          [threads] {
+            constexpr std::uint64_t steps = 7'000'000;
+            auto chain = [](std::uint64_t n) {
+              double x = 1;
+              for (std::uint64_t i = 0; i < n; ++i) x = x * 1.0000001 + 1e-9;
+              return x;
+            };
+            double a = 0, b = 0;
+            if (threads <= 1) {
+              a = chain(steps);
+            } else {
+              std::thread helper([&] { b = chain(steps / 2); });
+              a = chain(steps - steps / 2);
+              helper.join();
+            }
+            return static_cast<std::size_t>(a + b > 0);  // keeps the loops
           }};
 }
 
@@ -315,6 +343,9 @@ int main(int argc, char** argv) {
       const double r = paired_ratio(compute(*loaded, NormalMethod::best, 3.54, 1),
                                     compute(*loaded, NormalMethod::best, 3.54, 2), pairs, 4 * timeout);
       md << "| " << model << " default: 2 threads ÷ 1 thread | " << ratio_text(r) << " | ≤ 0.6 | ≤ 0.52 |\n";
+      const double machine = paired_ratio(arithmetic(1), arithmetic(2), pairs, 4 * timeout);
+      md << "| the machine itself at that moment (arithmetic alone, 2 threads ÷ 1 thread; not a target) | "
+         << ratio_text(machine) << " | | |\n";
     }
     if (two && two->ok)
       md << "| " << model << " default, r = 3.54, 2 threads | " << fmt("%.1f ms", two->ms)

@@ -255,6 +255,35 @@ TEST(FeatureRefit, FaceVoxelsNextToACubeEdgeGetTheFaceNormal) {
   EXPECT_EQ(checked, 3u * 8u);
 }
 
+// Next to a cube's corner, an edge voxel's moments and smoothing see the corner's third face and
+// lean toward it (5.4° before session 11); its own face cluster (the neighbours within
+// feature_face_deg) is the edge line, no plane, and the normal loses its component along that
+// line: the edge bisector, exact.
+TEST(FeatureRefit, EdgeVoxelsNextToACubeCornerArePerpendicularToTheEdge) {
+  VoxelGrid cube(24, 24, 24);
+  for (int z = 2; z < 22; ++z)
+    for (int y = 2; y < 22; ++y)
+      for (int x = 2; x < 22; ++x) cube.set(x, y, z, {1, 0});
+  const Surface surface(cube, ShellPolicy::shell26);
+  const std::vector<Vec3> normals = estimate_normals(surface, surface.shell(), NormalOptions{});
+  std::size_t checked = 0;
+  for (std::size_t i = 0; i < normals.size(); ++i) {
+    const auto& v = surface.shell()[i];
+    int on_faces = 0, next_to_corner = 0;
+    Vec3 bisector{0, 0, 0};
+    for (int k = 0; k < 3; ++k) {
+      if (v[k] == 2 || v[k] == 21) ++on_faces, bisector[k] = v[k] == 2 ? -1 : 1;
+      if (v[k] == 3 || v[k] == 20) ++next_to_corner;
+    }
+    if (on_faces != 2 || next_to_corner != 1) continue;  // an edge voxel one cell from a corner
+    const double length = std::sqrt(detail::dot(bisector, bisector));
+    for (double& c : bisector) c /= length;
+    EXPECT_LT(angle_degrees(normals[i], bisector), 1e-6) << v[0] << " " << v[1] << " " << v[2];
+    ++checked;
+  }
+  EXPECT_EQ(checked, 24u);  // 12 edges, two ends each
+}
+
 // A 3-voxel wall seen along its normal: the middle layer is symmetric about itself, so the
 // evaluation scores it without the sign; the outer layers keep their sign.
 TEST(Evaluation, VoxelsInTheMiddleOfAWallAreScoredWithoutSign) {

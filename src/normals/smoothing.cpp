@@ -322,7 +322,7 @@ bool FeatureSmoothing::near_edge(const FaceSums& face) const { return face.small
 
 Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed) {
   static const double cos_turn = std::cos(feature_max_turn_deg * M_PI / 180);
-  if (face.count < feature_min_voxels) return smoothed;
+  if (face.count < feature_min_line_voxels) return smoothed;
   double mean[3];
   for (int a = 0; a < 3; ++a) mean[a] = face.mean[a] / face.total;
   std::array<double, 9> covariance;
@@ -333,9 +333,24 @@ Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed)
   }
   double smallest = 0, middle = 0;
   Vec3 n = smallest_eigenvector(covariance, &smallest, &middle);
-  if (!(smallest <= feature_planarity * middle)) return smoothed;
-  if (dot(n, smoothed) < 0) n = {-n[0], -n[1], -n[2]};
-  return dot(n, smoothed) >= cos_turn ? n : smoothed;
+  const double largest = covariance[0] + covariance[4] + covariance[8] - smallest - middle;
+  // A plane needs centres spread in two directions (collinear ones leave it undefined).
+  if (face.count >= feature_min_voxels && smallest <= feature_planarity * middle && middle > 1e-9 * largest) {
+    if (dot(n, smoothed) < 0) n = {-n[0], -n[1], -n[2]};
+    return dot(n, smoothed) >= cos_turn ? n : smoothed;
+  }
+  if (!(middle <= feature_planarity * largest)) return smoothed;
+  // The centres lie along a line (a sharp edge seen next to a corner, whose third face is in the
+  // ball): no plane, but on a straight edge the normal is perpendicular to it. The line is C's
+  // largest eigenvector, the smallest of trace·I − C (whose eigenvalues are the trace less C's).
+  const double trace = smallest + middle + largest;
+  std::array<double, 9> reversed;
+  for (int k = 0; k < 9; ++k) reversed[k] = (k % 4 == 0 ? trace : 0.0) - covariance[k];
+  const Vec3 line = smallest_eigenvector(reversed);
+  const double along = dot(smoothed, line);
+  const Vec3 across = normalized_or_zero(
+      Vec3{smoothed[0] - along * line[0], smoothed[1] - along * line[1], smoothed[2] - along * line[2]});
+  return dot(across, smoothed) >= cos_turn ? across : smoothed;
 }
 
 }  // namespace voxnorm::detail

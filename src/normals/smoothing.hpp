@@ -241,13 +241,21 @@ class FeatureSmoothing {
 // ball whose normals are within feature_face_deg of its own, weighted as the smoothing weighs
 // distance. Both use the normals before smoothing; smooth() gathers them (FaceSums). The plane is used only
 // where those centres are planar (smallest eigenvalue of their covariance at most feature_planarity of the
-// middle one), at least feature_min_voxels of them, and it turns the normal by at most feature_max_turn_deg;
-// elsewhere (curved parts, corners) the smoothed normal stays.
+// middle one, and not all on one line), at least feature_min_voxels of them, and it turns the normal by at
+// most feature_max_turn_deg; elsewhere (curved parts, corners) the smoothed normal stays, but for the
+// line below.
 inline constexpr double feature_edge_deg = 50;
 inline constexpr double feature_face_deg = 25;
 inline constexpr double feature_planarity = 0.1;
 inline constexpr double feature_max_turn_deg = 20;
 inline constexpr int feature_min_voxels = 8;
+// Where they are no plane but lie along a line (middle eigenvalue at most feature_planarity of the
+// largest), at least feature_min_line_voxels of them (four cells of a line, half the smoothing
+// ball's width), the normal loses its component along the line (at most feature_max_turn_deg):
+// on a straight edge the normal is perpendicular to the edge. This is what an edge voxel next to
+// a cube's corner meets: its face cluster is the edge, and its moments lean 5.4° toward the
+// corner's third face (exact since session 11; test FeatureRefit.EdgeVoxelsNextToACubeCorner...).
+inline constexpr int feature_min_line_voxels = 5;
 
 // The smoothed normal from the weighted sum of the neighbours' normals (`own` where the sum
 // vanishes).

@@ -31,6 +31,7 @@ struct Result {
   bool ok = false;
   bool timed_out = false;
   double ms = 0;           // median
+  double best_ms = 0;      // fastest run (the least disturbed by the rest of the machine)
   double peak_mb = 0;      // peak resident memory of the process running the case
   std::size_t voxels = 0;  // surface voxels
 };
@@ -76,7 +77,8 @@ Result in_child(const Case& work, int repeats, double timeout_s) {
     std::sort(times.begin(), times.end());
     rusage usage{};
     getrusage(RUSAGE_SELF, &usage);
-    const double out[3] = {times[times.size() / 2], usage.ru_maxrss / 1024.0, static_cast<double>(voxels)};
+    const double out[4] = {times[times.size() / 2], usage.ru_maxrss / 1024.0, static_cast<double>(voxels),
+                           times.front()};
     if (write(fd[1], out, sizeof out) != sizeof out) _exit(2);
     _exit(0);
   }
@@ -87,10 +89,11 @@ Result in_child(const Case& work, int repeats, double timeout_s) {
     close(fd[0]);
     return r;
   }
-  double in[3];
+  double in[4];
   if (read(fd[0], in, sizeof in) == sizeof in) {
     r.ok = true;
     r.ms = in[0];
+    r.best_ms = in[3];
     r.peak_mb = in[1];
     r.voxels = static_cast<std::size_t>(in[2]);
   }
@@ -258,13 +261,15 @@ int main(int argc, char** argv) {
         "this 2-core machine; rerun it to refresh this page. Every case runs in its own process: *ms* is the "
         "median of "
      << repeats
-     << " runs after a warm-up, *peak MB* the process's peak resident memory. Compute only: surface "
+     << " runs after a warm-up and *best ms* the fastest of them (on this shared machine the median moves "
+        "with what else runs; the fastest is the steadier measure of the code), *peak MB* the process's peak "
+        "resident memory. Compute only: surface "
         "analysis, estimation and snapping of every section (no file I/O). Cases over "
      << timeout << " s are stopped and shown as such.\n\n";
-  md << "| model | method | radius | threads | surface voxels | ms | voxels/s | peak MB "
-        "|\n|---|---|---|---|---|---|---|---|\n";
-  std::printf("%-16s %-10s %7s %7s %9s %10s %12s %8s\n", "model", "method", "radius", "threads", "voxels",
-              "ms", "voxels/s", "peak MB");
+  md << "| model | method | radius | threads | surface voxels | ms | best ms | voxels/s | peak MB "
+        "|\n|---|---|---|---|---|---|---|---|---|\n";
+  std::printf("%-16s %-10s %7s %7s %9s %10s %10s %12s %8s\n", "model", "method", "radius", "threads",
+              "voxels", "ms", "best ms", "voxels/s", "peak MB");
   struct Row {
     std::string model, method;
     double radius;
@@ -277,13 +282,14 @@ int main(int argc, char** argv) {
     const std::string ms = r.timed_out ? "> " + fmt("%.0f", timeout * 1000)
                            : r.ok      ? fmt("%.2f", r.ms)
                                        : "failed";
+    const std::string best = r.ok ? fmt("%.2f", r.best_ms) : "-";
     const std::string rate = r.ok && r.ms > 0 ? fmt("%.3g", r.voxels / (r.ms / 1000)) : "-";
-    std::printf("%-16s %-10s %7.2f %7u %9zu %10s %12s %8.1f\n", row.model.c_str(), row.method.c_str(),
-                row.radius, row.threads, r.voxels, ms.c_str(), rate.c_str(), r.peak_mb);
+    std::printf("%-16s %-10s %7.2f %7u %9zu %10s %10s %12s %8.1f\n", row.model.c_str(), row.method.c_str(),
+                row.radius, row.threads, r.voxels, ms.c_str(), best.c_str(), rate.c_str(), r.peak_mb);
     std::fflush(stdout);
     md << "| " << row.model << " | " << row.method << " | " << row.radius << " | " << row.threads << " | "
-       << r.voxels << " | " << ms << " | " << rate << " | " << (r.ok ? fmt("%.1f", r.peak_mb) : "-")
-       << " |\n";
+       << r.voxels << " | " << ms << " | " << best << " | " << rate << " | "
+       << (r.ok ? fmt("%.1f", r.peak_mb) : "-") << " |\n";
     rows.push_back(row);
   };
   auto find = [&](const std::string& model, const std::string& method, double radius,
@@ -349,11 +355,11 @@ int main(int argc, char** argv) {
     }
     if (two && two->ok)
       md << "| " << model << " default, r = 3.54, 2 threads | " << fmt("%.1f ms", two->ms)
-         << " | ≤ 20 ms | ≤ 5 ms |\n";
+         << fmt(" (best %.1f ms)", two->best_ms) << " | ≤ 20 ms | ≤ 5 ms |\n";
     const Result* paper = find(model, "tangent", 3.54, 2);
     if (paper && paper->ok)
       md << "| " << model << " tangent, r = 3.54, 2 threads | " << fmt("%.1f ms", paper->ms)
-         << " | ≤ 100 ms | ≤ 20 ms |\n";
+         << fmt(" (best %.1f ms)", paper->best_ms) << " | ≤ 100 ms | ≤ 20 ms |\n";
   }
   // A third Kirov-size model with a larger grid (136 × 60 × 68, 35,947 voxels), outside the
   // issue's two: there a ball of 100 does not hold the grid, and the FFT's padded grid is 6 times

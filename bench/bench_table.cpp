@@ -350,7 +350,8 @@ int main(int argc, char** argv) {
                                     compute(*loaded, NormalMethod::best, 3.54, 2), pairs, 4 * timeout);
       md << "| " << model << " default: 2 threads ÷ 1 thread | " << ratio_text(r) << " | ≤ 0.6 | ≤ 0.52 |\n";
       const double machine = paired_ratio(arithmetic(1), arithmetic(2), pairs, 4 * timeout);
-      md << "| the machine itself at that moment (arithmetic alone, 2 threads ÷ 1 thread; not a target) | "
+      md << "| the machine itself, measured right after (arithmetic alone, 2 threads ÷ 1 thread; not a "
+            "target) | "
          << ratio_text(machine) << " | | |\n";
     }
     if (two && two->ok)

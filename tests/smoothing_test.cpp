@@ -235,18 +235,23 @@ TEST(FeatureSmoothing, TakesOffTheLeanAlongTheCurvatureGradient) {
   EXPECT_LT(noise_turn / checked, 0.1 * expected);
 }
 
-// Next to a cube's edge the moments lean toward it (16°, 7° and 4° at 1, 2 and 3 cells before the
-// refit); the plane of the face's own shell voxels does not, so the face normal comes out exact.
-TEST(FeatureRefit, FaceVoxelsNextToACubeEdgeGetTheFaceNormal) {
+// `default`'s normals of a 20³ cube (cells 2 to 21 of a 24³ grid), with its shell in the same order.
+std::pair<std::vector<std::array<int, 3>>, std::vector<Vec3>> cube_shell_normals() {
   VoxelGrid cube(24, 24, 24);
   for (int z = 2; z < 22; ++z)
     for (int y = 2; y < 22; ++y)
       for (int x = 2; x < 22; ++x) cube.set(x, y, z, {1, 0});
   const Surface surface(cube, ShellPolicy::shell26);
-  const std::vector<Vec3> normals = estimate_normals(surface, surface.shell(), NormalOptions{});
+  return {surface.shell(), estimate_normals(surface, surface.shell(), NormalOptions{})};
+}
+
+// Next to a cube's edge the moments lean toward it (16°, 7° and 4° at 1, 2 and 3 cells before the
+// refit); the plane of the face's own shell voxels does not, so the face normal comes out exact.
+TEST(FeatureRefit, FaceVoxelsNextToACubeEdgeGetTheFaceNormal) {
+  const auto [shell, normals] = cube_shell_normals();
   std::size_t checked = 0;
   for (std::size_t i = 0; i < normals.size(); ++i) {
-    const auto& v = surface.shell()[i];
+    const auto& v = shell[i];
     const int from_edge = v[0] - 2;  // top face, by distance from the x = 2 edge, away from the others
     if (v[2] != 21 || v[1] < 8 || v[1] > 15 || from_edge < 1 || from_edge > 3) continue;
     EXPECT_LT(angle_degrees(normals[i], {0, 0, 1}), 1e-6) << "cells from the edge " << from_edge;
@@ -260,15 +265,10 @@ TEST(FeatureRefit, FaceVoxelsNextToACubeEdgeGetTheFaceNormal) {
 // feature_face_deg) is the edge line, no plane, and the normal loses its component along that
 // line: the edge bisector, exact.
 TEST(FeatureRefit, EdgeVoxelsNextToACubeCornerArePerpendicularToTheEdge) {
-  VoxelGrid cube(24, 24, 24);
-  for (int z = 2; z < 22; ++z)
-    for (int y = 2; y < 22; ++y)
-      for (int x = 2; x < 22; ++x) cube.set(x, y, z, {1, 0});
-  const Surface surface(cube, ShellPolicy::shell26);
-  const std::vector<Vec3> normals = estimate_normals(surface, surface.shell(), NormalOptions{});
+  const auto [shell, normals] = cube_shell_normals();
   std::size_t checked = 0;
   for (std::size_t i = 0; i < normals.size(); ++i) {
-    const auto& v = surface.shell()[i];
+    const auto& v = shell[i];
     int on_faces = 0, next_to_corner = 0;
     Vec3 bisector{0, 0, 0};
     for (int k = 0; k < 3; ++k) {

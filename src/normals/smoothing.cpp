@@ -333,7 +333,7 @@ Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed)
   }
   double smallest = 0, middle = 0;
   Vec3 n = smallest_eigenvector(covariance, &smallest, &middle);
-  const double largest = covariance[0] + covariance[4] + covariance[8] - smallest - middle;
+  const double trace = covariance[0] + covariance[4] + covariance[8], largest = trace - smallest - middle;
   // A plane needs centres spread in two directions (collinear ones leave it undefined).
   if (face.count >= feature_min_voxels && smallest <= feature_planarity * middle && middle > 1e-9 * largest) {
     if (dot(n, smoothed) < 0) n = {-n[0], -n[1], -n[2]};
@@ -343,7 +343,6 @@ Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed)
   // The centres lie along a line (a sharp edge seen next to a corner, whose third face is in the
   // ball): no plane, but on a straight edge the normal is perpendicular to it. The line is C's
   // largest eigenvector, the smallest of trace·I − C (whose eigenvalues are the trace less C's).
-  const double trace = smallest + middle + largest;
   std::array<double, 9> reversed;
   for (int k = 0; k < 9; ++k) reversed[k] = (k % 4 == 0 ? trace : 0.0) - covariance[k];
   const Vec3 line = smallest_eigenvector(reversed);

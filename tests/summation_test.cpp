@@ -167,26 +167,42 @@ TEST(Summation, ColumnSumsWithAndWithoutAvxEqualOneVoxelAtATime) {
   }
 }
 
+// Rows of 19 and 27 cells (eight-cell steps and a rest), and a hollow ball whose enclosed cavity
+// counts as inside.
 TEST(OccupancyBits, WindowsAreTheInsideCellsAndOutsideBeyondTheGrid) {
   const VoxelGrid blob =
       digitize([](const Vec3& p) { return std::hypot(p[0] - 9.3, p[1] - 6.8, p[2] - 7.1) - 6.5; }, 19, 14, 15,
                [](int, int, int) { return std::uint8_t{1}; });
-  const Surface surface(blob, ShellPolicy::shell26);
-  const detail::OccupancyBits bits(surface, 2);
-  std::size_t set = 0;
-  for (int z = 0; z < surface.nz(); ++z)
-    for (int y = 0; y < surface.ny(); ++y)
-      for (int x0 = -detail::OccupancyBits::padding;
-           x0 + detail::OccupancyBits::window_cells <= surface.nx() + detail::OccupancyBits::padding; ++x0) {
-        const std::uint64_t w = bits.window(x0, y, z);
-        for (int i = 0; i < detail::OccupancyBits::window_cells; ++i) {
-          const int x = x0 + i;
-          const bool inside = x >= 0 && x < surface.nx() && surface.inside(x, y, z);
-          ASSERT_EQ((w >> i & 1) != 0, inside) << x << " " << y << " " << z;
-          set += inside;
+  const VoxelGrid hollow = digitize(
+      [](const Vec3& p) {
+        const double r = std::hypot(p[0] - 13.6, p[1] - 8.2, p[2] - 8.4);
+        return std::max(r - 7.5, 4.0 - r);
+      },
+      27, 17, 17, [](int, int, int) { return std::uint8_t{1}; });
+  for (const VoxelGrid* grid : {&blob, &hollow}) {
+    const Surface surface(*grid, ShellPolicy::shell26);
+    std::size_t cavity = 0;
+    for (int z = 0; z < surface.nz(); ++z)
+      for (int y = 0; y < surface.ny(); ++y)
+        for (int x = 0; x < surface.nx(); ++x) cavity += (surface.label(x, y, z) & 3) == Surface::cavity;
+    EXPECT_EQ(cavity > 0, grid == &hollow);
+    const detail::OccupancyBits bits(surface, 2);
+    std::size_t set = 0;
+    for (int z = 0; z < surface.nz(); ++z)
+      for (int y = 0; y < surface.ny(); ++y)
+        for (int x0 = -detail::OccupancyBits::padding;
+             x0 + detail::OccupancyBits::window_cells <= surface.nx() + detail::OccupancyBits::padding;
+             ++x0) {
+          const std::uint64_t w = bits.window(x0, y, z);
+          for (int i = 0; i < detail::OccupancyBits::window_cells; ++i) {
+            const int x = x0 + i;
+            const bool inside = x >= 0 && x < surface.nx() && surface.inside(x, y, z);
+            ASSERT_EQ((w >> i & 1) != 0, inside) << x << " " << y << " " << z;
+            set += inside;
+          }
         }
-      }
-  EXPECT_GT(set, 0u);
+    EXPECT_GT(set, 0u);
+  }
 }
 
 // The orientation ball's outside cells summed from the bit rows equal gather_outside's cell by

@@ -49,6 +49,12 @@ class ThreadPool {
   bool try_run(unsigned helpers, void (*run)(void*), void* context) {
     if (!in_use_.try_lock()) return false;
     const std::lock_guard<std::mutex> release(in_use_, std::adopt_lock);
+    // Where the threads start matters (measured on the project's machine, `voxnorm normals
+    // ta_omcv.vxl`, a new process each run): started at the beginning of a long region, a new
+    // thread joined it 2.6–3.0 ms late in 2 of 4 runs; started in a short one (OccupancyBits, a
+    // Kirov-size model's first), it began within 20–170 µs, and woken for later regions within
+    // about 50 µs. Making the caller sleep until new threads had gone to sleep, and then waking
+    // them, cost about 1 ms a process (medians of 40 interleaved runs), so it is not done.
     {
       const std::lock_guard<std::mutex> lock(mutex_);
       while (threads_.size() < helpers) {

@@ -18,7 +18,7 @@ class BitRows {
   static constexpr int window_cells = 56;
   // Cells of zero padding before and after every row: windows may start up to this far left of
   // the row (and reach as far right of it).
-  static constexpr int padding = 64;
+  static constexpr int padding = 64;  // a multiple of 8: cell 0 starts a byte
 
   BitRows() = default;
   // `rows` rows of `cells` cells, all 0.
@@ -31,6 +31,11 @@ class BitRows {
   void set(std::size_t row, int x) {
     const std::size_t bit = static_cast<std::size_t>(x + padding);
     bytes_[row * row_bytes_ + (bit >> 3)] |= static_cast<std::uint8_t>(1u << (bit & 7));
+  }
+
+  // Ors `bits` into cells x .. x + 7 of a row (bit i: cell x + i); x a multiple of 8.
+  void set_eight(std::size_t row, int x, std::uint8_t bits) {
+    bytes_[row * row_bytes_ + static_cast<std::size_t>(x + padding) / 8] |= bits;
   }
 
   // Bit i is cell x0 + i of the row for i < window_cells (cells beyond the row read as 0).

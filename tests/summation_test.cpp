@@ -282,6 +282,58 @@ TEST(Orientation, TheAirAVoxelTouchesDecidesItsSide) {
   EXPECT_LT(detail::orient_by_outside(only_corner, sideways)[2], 0.0);
 }
 
+// side_of_neighbours tabulates each neighbour's offset, weight 1/|d|⁴ and |d|/|d|⁴: the same
+// answer as computing them neighbour by neighbour, for random masks and directions (the
+// directions of the neighbours themselves among them, where `along` is exactly 0 for some).
+TEST(Orientation, SideOfNeighboursEqualsItsDefinition) {
+  auto by_definition = [](std::uint32_t neighbours, const Vec3& n) {
+    bool front = false, back = false;
+    double along_sum = 0, length_sum = 0;
+    for (int k = 0; k < 27; ++k) {
+      if (!(neighbours >> k & 1)) continue;
+      const int dx = k % 3 - 1, dy = k / 3 % 3 - 1, dz = k / 9 - 1;
+      const int d2 = dx * dx + dy * dy + dz * dz;
+      const double along = n[0] * dx + n[1] * dy + n[2] * dz;
+      front |= along > 1e-9, back |= along < -1e-9;
+      const double w = 1.0 / (d2 * d2);
+      along_sum += along * w, length_sum += std::sqrt(double(d2)) * w;
+    }
+    if (front != back && std::abs(along_sum) >= 0.5 * length_sum) return front ? 1 : -1;
+    return 0;
+  };
+  std::uint64_t state = 12345;
+  auto next = [&] {
+    state = state * 6364136223846793005u + 1442695040888963407u;
+    return static_cast<std::uint32_t>(state >> 33);
+  };
+  const std::uint32_t centre = detail::OutsideCells::neighbour_bit(0, 0, 0);
+  std::size_t sides[3] = {0, 0, 0};
+  for (int trial = 0; trial < 20000; ++trial) {
+    // Sparse masks (one to four neighbours) as often as dense ones.
+    std::uint32_t mask = 0;
+    if (trial % 2) {
+      for (int b = 0; b < 1 + trial % 4; ++b) mask |= std::uint32_t{1} << (next() % 27);
+    } else {
+      mask = next() & ((std::uint32_t{1} << 27) - 1);
+    }
+    mask &= ~centre;
+    Vec3 n;
+    if (trial % 3 == 0) {
+      const int k = static_cast<int>(next() % 27);
+      n = detail::normalized_or_zero({double(k % 3 - 1), double(k / 3 % 3 - 1), double(k / 9 - 1)});
+    } else {
+      n = detail::normalized_or_zero(
+          {double(next() % 2001) - 1000, double(next() % 2001) - 1000, double(next() % 2001) - 1000});
+    }
+    const int side = detail::side_of_neighbours(mask, n);
+    ASSERT_EQ(side, by_definition(mask, n)) << mask;
+    ++sides[side + 1];
+  }
+  EXPECT_GT(sides[0], 100u);
+  EXPECT_GT(sides[1], 100u);
+  EXPECT_GT(sides[2], 100u);
+}
+
 // The normals of `options` on `surface` summed each of the `ways` (into `normals`, when given),
 // and the largest |a − b| (of unit vectors: the angle between them, in radians) between the
 // first way's and any other's.

@@ -1,6 +1,7 @@
 // Method dispatch, threading, the shared sign and fallback rules, and writing normals back.
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <bit>
 #include <cmath>
@@ -167,16 +168,30 @@ int side_of_neighbours(std::uint32_t neighbours, const Vec3& n) {
   // ball that reaches across a wall a few voxels thick can hold more air there than a voxel
   // exposed only at an edge or a corner touches on its own side. (A direction far from the air
   // the voxel touches, an estimate gone wrong, is left to the whole ball.)
+  // Per neighbour bit: its offset, its weight and its length × weight (the same numbers as
+  // computing them here, without a division and a square root per neighbour).
+  struct Neighbour {
+    double dx, dy, dz, weight, weighted_length;
+  };
+  static constexpr auto table = [] {
+    std::array<Neighbour, 27> t{};
+    for (int k = 0; k < 27; ++k) {
+      const int dx = k % 3 - 1, dy = k / 3 % 3 - 1, dz = k / 9 - 1;
+      const int d2 = dx * dx + dy * dy + dz * dz;
+      const double w = d2 == 0 ? 0.0 : 1.0 / (d2 * d2);
+      // √d2 for d2 = 1, 2, 3, correctly rounded (std::sqrt is, and is not constexpr).
+      const double length = d2 == 1 ? 1.0 : d2 == 2 ? 1.4142135623730951 : d2 == 3 ? 1.7320508075688772 : 0.0;
+      t[static_cast<std::size_t>(k)] = {double(dx), double(dy), double(dz), w, length * w};
+    }
+    return t;
+  }();
   bool front = false, back = false;
   double along_sum = 0, length_sum = 0;
   for (std::uint32_t bits = neighbours; bits; bits &= bits - 1) {
-    const int k = std::countr_zero(bits);
-    const int dx = k % 3 - 1, dy = k / 3 % 3 - 1, dz = k / 9 - 1;
-    const int d2 = dx * dx + dy * dy + dz * dz;
-    const double along = n[0] * dx + n[1] * dy + n[2] * dz;
+    const Neighbour& e = table[static_cast<std::size_t>(std::countr_zero(bits))];
+    const double along = n[0] * e.dx + n[1] * e.dy + n[2] * e.dz;
     front |= along > 1e-9, back |= along < -1e-9;
-    const double w = 1.0 / (d2 * d2);
-    along_sum += along * w, length_sum += std::sqrt(double(d2)) * w;
+    along_sum += along * e.weight, length_sum += e.weighted_length;
   }
   if (front != back && std::abs(along_sum) >= 0.5 * length_sum) return front ? 1 : -1;
   return 0;

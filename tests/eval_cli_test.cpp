@@ -39,6 +39,35 @@ TEST(EvalCli, MarkdownNamesItsCommandAndEveryMethod) {
     EXPECT_NE(r.out.find(std::string(" ") + m + " |"), std::string::npos) << m;
 }
 
+// --seed places the same shapes anew (other rotations and sub-voxel offsets); the fixed seed is
+// the default, and the document names the seed it used.
+TEST(EvalCli, SeedPlacesTheSameShapesAnew) {
+  test::ScratchDir dir;
+  auto rows = [&](const std::string& options) {
+    const auto r = run_cli("eval --fast --methods default --json" + options, dir.path());
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(r.out);
+  };
+  const auto fixed = rows(""), named = rows(" --seed " + std::to_string(standard_shapes_seed)),
+             other = rows(" --seed 7");
+  EXPECT_EQ(fixed["seed"].get<std::uint32_t>(), standard_shapes_seed);
+  EXPECT_EQ(other["seed"].get<std::uint32_t>(), 7u);
+  EXPECT_EQ(fixed["rows"], named["rows"]);
+  ASSERT_EQ(fixed["rows"].size(), other["rows"].size());
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < fixed["rows"].size(); ++i) {
+    EXPECT_EQ(fixed["rows"][i]["family"], other["rows"][i]["family"]);
+    moved += fixed["rows"][i]["raw"] != other["rows"][i]["raw"];
+  }
+  EXPECT_GT(moved, 5u);  // every rotated or offset family (not the axis-aligned cube's)
+  const auto md = run_cli("eval --fast --methods default --markdown --seed 7", dir.path());
+  ASSERT_EQ(md.exit_code, 0) << md.err;
+  EXPECT_NE(md.out.find("voxnorm eval --markdown --seed 7"), std::string::npos);
+  EXPECT_NE(md.out.find("Shapes (seed 7:"), std::string::npos);
+  EXPECT_EQ(run_cli("eval --fast --seed -1", dir.path()).exit_code, 1);
+  EXPECT_EQ(run_cli("eval --fast --seed x", dir.path()).exit_code, 1);
+}
+
 TEST(EvalCli, BadArguments) {
   test::ScratchDir dir;
   EXPECT_EQ(run_cli("eval --methods nope", dir.path()).exit_code, 1);

@@ -17,6 +17,7 @@ struct EvalArgs {
   std::string meshes;
   int resolution = 64;
   bool json = false, markdown = false, fast = false;
+  std::uint32_t seed = standard_shapes_seed;
 };
 
 std::string fixed(double v, int digits = 2) {
@@ -49,8 +50,8 @@ void print_markdown(const std::vector<EvaluationRow>& rows, const EvalArgs& a, c
       << "so the voxels put the nearer outside on the other side; on a voxelized mesh, where the nearest\n"
       << "triangle belongs to another part of the surface than the one the voxel touches), and how many\n"
       << "of the flips are among them.\n\n"
-      << "Shapes (fixed seed: random rotations and sub-voxel offsets): spheres R 6-40, tori with minor "
-         "radius\n"
+      << "Shapes (" << (a.seed == standard_shapes_seed ? "fixed seed" : "seed " + std::to_string(a.seed))
+      << ": random rotations and sub-voxel offsets): spheres R 6-40, tori with minor radius\n"
       << "4-12 (major 2.5×), ellipsoids (s, 0.7s, 0.45s), a 1-voxel plate (sign-agnostic), bowls (lower\n"
       << "hemispherical shells 2-4 thick, the rim left out), a 20³ cube (face interiors at least 5 cells "
          "from\n"
@@ -111,7 +112,7 @@ int run(const EvalArgs& a, const std::string& command) {
       methods.push_back(*m);
     }
   }
-  std::vector<TruthShape> shapes = standard_shapes(a.fast);
+  std::vector<TruthShape> shapes = standard_shapes(a.fast, a.seed);
   if (!a.meshes.empty()) {
     try {
       std::vector<std::filesystem::path> files;
@@ -145,7 +146,7 @@ int run(const EvalArgs& a, const std::string& command) {
                       {"ts_floor", r.ts_floor},
                       {"contradicted", r.contradicted},
                       {"contradicted_flips", r.contradicted_flips}});
-    std::cout << nlohmann::json{{"range", a.range}, {"rows", list}}.dump(2) << "\n";
+    std::cout << nlohmann::json{{"range", a.range}, {"seed", a.seed}, {"rows", list}}.dump(2) << "\n";
   } else if (a.markdown) {
     print_markdown(rows, a, command, std::cout);
   } else {
@@ -177,12 +178,16 @@ void add_eval(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(8, 255))
       ->capture_default_str();
   cmd->add_flag("--fast", a->fast, "One small shape per family (seconds instead of a minute)");
+  cmd->add_option("--seed", a->seed,
+                  "Seed of the shapes' random rotations and sub-voxel offsets: the same shapes, placed anew")
+      ->capture_default_str();
   auto* json = cmd->add_flag("--json", a->json, "One JSON document");
   cmd->add_flag("--markdown", a->markdown, "The docs/accuracy.md page")->excludes(json);
   cmd->callback([a, &exit_code] {
     std::string command = "voxnorm eval --markdown";
     if (!a->meshes.empty()) command += " --meshes " + a->meshes;
     if (a->range != 3.54) command += " --range " + fixed(a->range);
+    if (a->seed != standard_shapes_seed) command += " --seed " + std::to_string(a->seed);
     exit_code = run(*a, command);
   });
 }

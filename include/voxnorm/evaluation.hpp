@@ -2,6 +2,7 @@
 // angular error statistics of an estimator on them (the engine of `voxnorm eval`).
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -22,9 +23,12 @@ struct TruthShape {
   std::function<bool(int, int, int)> include;
 };
 
-// The standard shape set, from a fixed seed (random rotations and sub-voxel offsets).
-// `fast` keeps one small instance per family (for tests).
-std::vector<TruthShape> standard_shapes(bool fast);
+// The seed of the standard shape set's random rotations and sub-voxel offsets (docs/accuracy.md's).
+inline constexpr std::uint32_t standard_shapes_seed = 20071010;
+
+// The standard shape set, its random rotations and sub-voxel offsets drawn from `seed` (another
+// seed: the same shapes, placed anew). `fast` keeps one small instance per family (for tests).
+std::vector<TruthShape> standard_shapes(bool fast, std::uint32_t seed = standard_shapes_seed);
 
 struct ErrorStats {
   std::size_t count = 0;

@@ -140,8 +140,8 @@ double angle_degrees(const Vec3& a, const Vec3& b) {
   return std::acos(std::clamp(d, -1.0, 1.0)) * 180.0 / M_PI;
 }
 
-std::vector<TruthShape> standard_shapes(bool fast) {
-  std::mt19937 rng(20071010);
+std::vector<TruthShape> standard_shapes(bool fast, std::uint32_t seed) {
+  std::mt19937 rng(seed);
   std::uniform_real_distribution<double> offset(0, 1);
   std::vector<TruthShape> shapes;
   auto placed_in = [&](int size, bool rotate) {

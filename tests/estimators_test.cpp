@@ -129,7 +129,8 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
 // Where the air a voxel touches lies on both sides of the plane or in it (thin parts, rims,
 // blade edges), `default` takes the plane's side from the first moment (MomentScale::normal_from).
 // When the whole orientation ball's outside cells decided there, rotor measured 55 flips (39
-// since; cow 30 → 28). On the shared meshes, when they are there.
+// since, 41 from session 13's smoothing of the voxels where the finest scale is kept; cow 30 → 28). On the
+// shared meshes, when they are there.
 TEST(Estimators, DefaultSidesOfThinPartsOnTheSharedRotor) {
   VOXNORM_REQUIRE_SHARED("meshes");
   const std::filesystem::path rotor = shared_dir / "rotor.off";
@@ -139,6 +140,24 @@ TEST(Estimators, DefaultSidesOfThinPartsOnTheSharedRotor) {
   ASSERT_EQ(rows.size(), 1u);
   std::printf("default on rotor: mean %.2f, flips %zu\n", rows[0].raw.mean, rows[0].raw.flips);
   EXPECT_LE(rows[0].raw.flips, 45u);
+}
+
+// Where the finest scale's normal is kept (the next scale disagrees with it: edges, corners, thin
+// parts), it is the noisiest of the three and is smoothed. Until session 13 it was left as it was,
+// as if every scale had agreed: on this 2-voxel slab, placed by another seed than the standard
+// one, `default` measured 2.95° mean and 17.8° p95 (1.57° and 5.6° since).
+TEST(Estimators, DefaultSmoothsWhereTheFinestScaleIsKept) {
+  const NormalMethod best[] = {NormalMethod::best};
+  for (const TruthShape& s : standard_shapes(false, 1)) {
+    if (s.name != "slab t2") continue;
+    const std::vector<EvaluationRow> rows = evaluate({s}, best, 3.54);
+    ASSERT_EQ(rows.size(), 1u);
+    std::printf("default on slab t2 (seed 1): mean %.2f, p95 %.2f\n", rows[0].raw.mean, rows[0].raw.p95);
+    EXPECT_LE(rows[0].raw.mean, 2.0);
+    EXPECT_LE(rows[0].raw.p95, 8.0);
+    return;
+  }
+  FAIL() << "no slab t2";
 }
 
 TEST(Estimators, DefaultOnPlatesAndCubes) {

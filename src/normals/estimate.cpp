@@ -421,7 +421,12 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
         continue;
       }
       const Vec3 smoothed = smoothing.smooth(rows, first, k, estimates[k].disagreement, &face, &cache);
-      normals[i] = smoothing.near_edge(face) ? detail::refit_to_face(face, smoothed) : smoothed;
+      // Not refitted where the finest scale's normal was kept: its moments reach too little to
+      // lean toward an edge, and on the rims of blades a voxel or two thick the face plane is
+      // the blade's, not the rim's (with the refit there, the shared meshes' flips 78 → 91 for an
+      // RA2 excess 5.32 → 5.29).
+      normals[i] = smoothing.near_edge(face) && !estimates[k].finest ? detail::refit_to_face(face, smoothed)
+                                                                     : smoothed;
     }
   });
   return normals;

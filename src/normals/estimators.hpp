@@ -41,13 +41,16 @@ struct Scratch {
 // What `default`'s second stage (estimate.cpp) reads of a voxel's first estimate besides its
 // normal.
 struct FirstEstimate {
-  // 1 − cos between the normal and the estimate at the finest scale (0 for one-scale methods).
+  // 1 − cos between the normal and the estimate at the finest scale or, where the finest
+  // scale's normal is the one kept (`finest`: the next scale disagrees with it), between that
+  // and the next scale's (0 for one-scale methods).
   double disagreement = 0;
   // The surface's mean curvature (1/voxels, > 0 where convex) from the smoothed occupancy around
   // the voxel, and how far the normal leans per unit of that curvature's gradient along the
   // surface (σ² where the normal is a Gaussian first moment's alone; 0: no lean to take off, and
   // the curvature not to be used). See FeatureSmoothing::correct_leans.
   double curvature = 0, lean = 0;
+  bool finest = false;
 };
 
 class Estimator {

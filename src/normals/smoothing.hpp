@@ -161,7 +161,8 @@ class FeatureSmoothing {
   double angular(double one_minus_cos) const;
   // The neighbours' say: where every scale gave the same normal (a flat face, away from its
   // edges) there is nothing to average out and they get none; it grows with the disagreement
-  // between the chosen scale and the finest one, in full from 1°.
+  // (FirstEstimate::disagreement: between the chosen scale and the finest one, or where the
+  // finest is kept, between it and the next), in full from 1°.
   double share(double disagreement) const { return std::min(1.0, disagreement / full_share_disagreement_); }
   static constexpr int angular_steps = 64, angular_range = 20;
   template <typename Visit>

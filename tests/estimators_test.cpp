@@ -160,6 +160,21 @@ TEST(Estimators, DefaultSmoothsWhereTheFinestScaleIsKept) {
   FAIL() << "no slab t2";
 }
 
+// A voxel whose face-adjacent air all lies behind its normal is exposed the other way: `default`
+// turns such a normal round. On the 2-voxel bowls of other placements than the standard one, the
+// apex voxels where the digitized wall steps by a cell were flipped (2, 1, 4 and 4 flips with
+// these seeds before session 13).
+TEST(Estimators, DefaultFacesTheAirItTouches) {
+  const NormalMethod best[] = {NormalMethod::best};
+  for (const std::uint32_t seed : {1u, 4u, 6u, 7u})
+    for (const TruthShape& s : standard_shapes(false, seed)) {
+      if (s.name != "bowl t2") continue;
+      const std::vector<EvaluationRow> rows = evaluate({s}, best, 3.54);
+      ASSERT_EQ(rows.size(), 1u);
+      EXPECT_EQ(rows[0].raw.flips, 0u) << "seed " << seed;
+    }
+}
+
 TEST(Estimators, DefaultOnPlatesAndCubes) {
   EXPECT_LE(stats_for(NormalMethod::best, "plate 24x24x1").max, 1e-6);  // the plate normal, exactly
   const ErrorStats faces = stats_for(NormalMethod::best, "cube 20 faces");

@@ -651,7 +651,30 @@ class MultiScaleEstimator : public Estimator {
     estimate->finest = chosen == 0 && scales_.size() > 1;
     estimate->disagreement = 1 - dot(n[estimate->finest ? 1 : chosen], n[0]);
     lean_terms(*scales_[chosen], sigmas_[chosen], full_masses_[chosen], m[chosen], estimate);
+    if (faces_away_from_its_air(x, y, z, n[chosen])) {
+      estimate->curvature = estimate->lean = 0;  // the moments' level set is the other side's
+      return {-n[chosen][0], -n[chosen][1], -n[chosen][2]};
+    }
     return n[chosen];
+  }
+
+  // Whether every outside cell across a face of the voxel lies behind n (and there is one): the
+  // voxel is exposed through those faces, so the surface it lies on faces that way (the surface
+  // in front is at least 1.5 cells away, or the cell in front would be outside too), and n is on
+  // the wrong side. It happens where the moments, which lean toward the convex side of a shell a
+  // few voxels thick whichever side the voxel is on, see the shell's other side: at the apex of
+  // a bowl 2 voxels thick whose digitized wall steps up by one cell (on other placements of the
+  // evaluation's bowls than the standard one: 2 to 4 flips in 4 of 7 seeds, none since). Found
+  // and measured in session 13 (`voxnorm eval --seed`).
+  bool faces_away_from_its_air(int x, int y, int z, const Vec3& n) const {
+    static constexpr int faces[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    bool front = false, back = false;
+    for (const auto& e : faces) {
+      if (!surface_.outside_cell(x + e[0], y + e[1], z + e[2])) continue;  // the labels are padded
+      const double along = n[0] * e[0] + n[1] * e[1] + n[2] * e[2];
+      front |= along > 1e-9, back |= along < -1e-9;
+    }
+    return back && !front;
   }
 
   // FirstEstimate's curvature and lean from the chosen scale's moments, where its weight is a

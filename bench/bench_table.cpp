@@ -191,6 +191,43 @@ Case arithmetic(unsigned threads) {
           }};
 }
 
+// The same with the processor's arithmetic units kept busy: twelve independent chains of 4-wide
+// vectors (GCC vector extensions, two SSE2 operations each on the baseline build), so that each
+// thread issues multiplies and adds as fast as the core can take them, as the normals' inner
+// loops do. The chain above only waits on its own latency, which leaves the core's units idle
+// for whatever shares them: where the two virtual cores share physical cores with other work
+// (session 14, stand-alone runs of this loop: 0.53–0.59 while the chain gave 0.50–0.51; similar
+// loops of AVX vectors 0.49–0.77), this row shows what 2 threads can gain on such work at that
+// moment.
+Case vector_arithmetic(unsigned threads) {
+  return {[] {},
+          [threads] {
+            constexpr std::uint64_t steps = 700'000;  // about as long as the chain
+            typedef double Vector __attribute__((vector_size(32)));
+            auto chains = [](std::uint64_t n) {
+              static volatile double factor = 1.0000001;  // not known to the compiler
+              const double f = factor;
+              const Vector m = {f, f, f, f}, c = {1e-9, 1e-9, 1e-9, 1e-9};
+              Vector v[12];
+              for (int k = 0; k < 12; ++k) v[k] = Vector{1, 2, 3, 4} + k;
+              for (std::uint64_t i = 0; i < n; ++i)
+                for (auto& x : v) x = x * m + c;
+              double sum = 0;
+              for (const auto& x : v) sum += x[0] + x[1] + x[2] + x[3];
+              return sum;
+            };
+            double a = 0, b = 0;
+            if (threads <= 1) {
+              a = chains(steps);
+            } else {
+              std::thread helper([&] { b = chains(steps / 2); });
+              a = chains(steps - steps / 2);
+              helper.join();
+            }
+            return static_cast<std::size_t>(a + b > 0);  // keeps the loops
+          }};
+}
+
 // The wall time of one run of a program (started directly, not through a shell, whose own
 // start-up would count on both sides of a ratio), its output sent to /dev/null; −1 when it
 // could not run or failed.
@@ -353,6 +390,10 @@ int main(int argc, char** argv) {
       md << "| the machine itself, measured right after (arithmetic alone, 2 threads ÷ 1 thread; not a "
             "target) | "
          << ratio_text(machine) << " | | |\n";
+      const double busy = paired_ratio(vector_arithmetic(1), vector_arithmetic(2), pairs, 4 * timeout);
+      md << "| the machine itself, its arithmetic units busy (independent vector chains alone, 2 threads ÷ "
+            "1 thread; not a target) | "
+         << ratio_text(busy) << " | | |\n";
     }
     if (two && two->ok)
       md << "| " << model << " default, r = 3.54, 2 threads | " << fmt("%.1f ms", two->ms)

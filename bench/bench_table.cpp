@@ -196,7 +196,7 @@ Case arithmetic(unsigned threads) {
 // thread issues multiplies and adds as fast as the core can take them, as the normals' inner
 // loops do. The chain above only waits on its own latency, which leaves the core's units idle
 // for whatever shares them: where the two virtual cores share physical cores with other work
-// (session 14, stand-alone runs of this loop: 0.53–0.59 while the chain gave 0.50–0.51; similar
+// (session 14, stand-alone runs of this loop: 0.50–0.59 while the chain gave 0.50–0.53; similar
 // loops of AVX vectors 0.49–0.77), this row shows what 2 threads can gain on such work at that
 // moment.
 Case vector_arithmetic(unsigned threads) {

@@ -24,6 +24,7 @@ add_library(voxnorm STATIC
   normals/direct_sums_avx.cpp
   normals/smoothing.cpp
   normals/smoothing_avx.cpp
+  normals/plane_refit.cpp
   normals/smoothing_gather.hpp
   evaluation/evaluation.cpp
   evaluation/mesh.cpp

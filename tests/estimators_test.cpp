@@ -107,7 +107,7 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
     SCOPED_TRACE(family);
     EXPECT_EQ(r.raw.flips, 0u);
     if (family == "cube-edge") continue;  // sharp edges have no target (reported apart)
-    // Superellipsoids miss the 0.3° on RA2 (0.34, README): their curvature changes fast along the
+    // Superellipsoids miss the 0.3° on RA2 (0.33, README): their curvature changes fast along the
     // surface, and there the lean taken off (σ² times the gradient of the mean curvature) is a
     // first-order estimate. Guarded at their level.
     const double allowed = family == "superellipsoid" ? 0.4 : 0.3;
@@ -173,6 +173,77 @@ TEST(Estimators, DefaultFacesTheAirItTouches) {
       ASSERT_EQ(rows.size(), 1u);
       EXPECT_EQ(rows[0].raw.flips, 0u) << "seed " << seed;
     }
+}
+
+// A plane a few degrees off an axis is digitized as terraces longer than any moment scale
+// (about 1/tan θ cells), and until session 14 `default` banded with them: on the central 40 × 40
+// of this box's top, 3.92° mean at θ = 2°, 4.57° at 6° and 2.59° at 9° (every other method
+// alike). The top's voxels now take the digital plane through the face (plane_refit.hpp):
+// 0.31°, 0.05° and 0.02°. Asked for only those voxels, `default` gives the normals it gives
+// them among the whole shell, and the same on any number of threads.
+TEST(Estimators, DefaultTakesTheDigitalPlaneOfANearAxisFace) {
+  for (const double tilt : {2.0, 6.0, 9.0}) {
+    SCOPED_TRACE(tilt);
+    const double a = tilt * M_PI / 180, b = 1.3 * M_PI / 180;
+    Vec3 n{std::sin(a), std::sin(b), std::cos(a) * std::cos(b)};
+    const double length = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    n = {n[0] / length, n[1] / length, n[2] / length};
+    const VoxelGrid grid = digitize(
+        [&](const Vec3& p) {
+          const double top = (p[0] - 32) * n[0] + (p[1] - 32) * n[1] + (p[2] - 20) * n[2];
+          return std::max({top, 2 - p[2], p[0] - 62, 2 - p[0], p[1] - 62, 2 - p[1]});
+        },
+        64, 64, 40, [](int, int, int) { return std::uint8_t{1}; });
+    const Surface surface(grid, ShellPolicy::shell26);
+    std::vector<std::array<int, 3>> top;
+    std::vector<std::size_t> where;
+    for (std::size_t i = 0; i < surface.shell().size(); ++i) {
+      const auto& p = surface.shell()[i];
+      if (p[0] >= 12 && p[0] < 52 && p[1] >= 12 && p[1] < 52 && p[2] > 8)
+        top.push_back(p), where.push_back(i);
+    }
+    ASSERT_GT(top.size(), 1500u);
+    const std::vector<Vec3> asked = estimate_normals(surface, top, NormalOptions{});
+    const std::vector<Vec3> all = estimate_normals(surface, surface.shell(), NormalOptions{});
+    for (const unsigned threads : {1u, 3u}) {  // the samples' planes are found on all threads
+      NormalOptions options;
+      options.threads = threads;
+      EXPECT_TRUE(estimate_normals(surface, surface.shell(), options) == all) << threads << " threads";
+    }
+    double sum = 0, worst = 0;
+    for (std::size_t k = 0; k < top.size(); ++k) {
+      const double error = angle_degrees(asked[k], n);
+      sum += error, worst = std::max(worst, error);
+      EXPECT_EQ(asked[k], all[where[k]]);
+    }
+    std::printf("default on a top tilted %.0f°: mean %.2f, max %.2f\n", tilt, sum / top.size(), worst);
+    EXPECT_LE(sum / top.size(), 0.6);
+    EXPECT_LE(worst, 3.0);
+  }
+}
+
+// A large sphere is close to flat over the plane refit's balls, and its faces pass the slab
+// test: there the quadric's curvature keeps the refit away (plane_refit.hpp). Without that check
+// this cap measured 1.02° mean (0.80° without the refit, 0.84° with it and the check).
+TEST(Estimators, DefaultKeepsLargeSpheresRound) {
+  const double radius = 100, c = 103.31;
+  const VoxelGrid grid =
+      digitize([&](const Vec3& p) { return std::hypot(p[0] - c, p[1] - c + 0.17, p[2] - c - 0.23) - radius; },
+               206, 206, 206, [](int, int, int) { return std::uint8_t{1}; });
+  const Surface surface(grid, ShellPolicy::shell26);
+  std::vector<std::array<int, 3>> cap;
+  for (const auto& p : surface.shell())
+    if (p[2] > c + radius / 2) cap.push_back(p);
+  const std::vector<Vec3> normals = estimate_normals(surface, cap, NormalOptions{});
+  double sum = 0;
+  for (std::size_t i = 0; i < cap.size(); ++i) {
+    const Vec3 d{cap[i][0] + 0.5 - c, cap[i][1] + 0.5 - c + 0.17, cap[i][2] + 0.5 - c - 0.23};
+    const double length = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    sum += angle_degrees(normals[i], {d[0] / length, d[1] / length, d[2] / length});
+  }
+  std::printf("default on a cap of a sphere of radius 100: mean %.2f over %zu voxels\n", sum / cap.size(),
+              cap.size());
+  EXPECT_LE(sum / cap.size(), 0.9);
 }
 
 TEST(Estimators, DefaultOnPlatesAndCubes) {

@@ -8,6 +8,7 @@
 
 #include "common/memory.hpp"
 #include "estimators.hpp"
+#include "plane_refit.hpp"
 #include "smoothing.hpp"
 
 namespace voxnorm {
@@ -410,25 +411,31 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   // (FeatureSmoothing::correct_leans); then the voxels next to an edge are refitted to the plane
   // of their own face.
   smoothing.correct_leans(&estimates);
-  std::vector<Vec3> normals(voxels.size());
-  detail::parallel_for(voxels.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
+  // Every shell voxel is smoothed (the plane refit below reads its neighbours' smoothed normals).
+  std::vector<Vec3> smoothed_shell(shell.size());
+  detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::FaceSums face;
     detail::FeatureSmoothing::RowCache cache;  // the voxels of a chunk in shell order: row by row
-    for (std::size_t i = begin; i < end; ++i) {
-      const auto k = whole_shell ? i : static_cast<std::size_t>(where[i]);
-      if (k >= shell.size()) {
-        normals[i] = first[k];
-        continue;
-      }
+    for (std::size_t k = begin; k < end; ++k) {
       const Vec3 smoothed = smoothing.smooth(rows, first, k, estimates[k].disagreement, &face, &cache);
       // Not refitted where the finest scale's normal was kept: its moments reach too little to
       // lean toward an edge, and on the rims of blades a voxel or two thick the face plane is
       // the blade's, not the rim's (with the refit there, the shared meshes' flips 78 → 91 for an
       // RA2 excess 5.32 → 5.29).
-      normals[i] = smoothing.near_edge(face) && !estimates[k].finest ? detail::refit_to_face(face, smoothed)
-                                                                     : smoothed;
+      smoothed_shell[k] = smoothing.near_edge(face) && !estimates[k].finest
+                              ? detail::refit_to_face(face, smoothed)
+                              : smoothed;
     }
   });
+  // Then the faces that are digital planes over a wide ball take their plane's normal
+  // (plane_refit.hpp).
+  detail::refit_to_digital_planes(rows, smoothed_shell, options.threads);
+  if (whole_shell) return smoothed_shell;
+  std::vector<Vec3> normals(voxels.size());
+  for (std::size_t i = 0; i < voxels.size(); ++i) {
+    const auto k = static_cast<std::size_t>(where[i]);
+    normals[i] = k < shell.size() ? smoothed_shell[k] : first[k];
+  }
   return normals;
 }
 

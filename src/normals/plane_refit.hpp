@@ -1,0 +1,69 @@
+// The last step of `default`: where a voxel's face is a digital plane over a wide ball, the
+// voxel takes that plane's normal (plane_refit.cpp).
+//
+// A plane a few degrees off an axis is digitized as terraces about 1/tan θ cells long (29 at
+// 2°, 10 at 6°), longer than any of the moment scales, so the normals of such a face band with
+// its terraces: 2.6–4.8° off at θ = 2–9°, for every method. Over a ball much wider than the
+// terraces the shell voxel centres of the face still lie in a slab |v|₁ thick (v the plane's
+// unit normal), spread evenly across it: their covariance's smallest eigenvalue is |v|₁²/12 and
+// its eigenvector is v. A curved face differs in ways that the tests below measure: the voxels
+// leave that slab (the eigenvalue grows), their normals turn with the position, and a quadric
+// through them curves.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include "smoothing.hpp"
+#include "voxnorm/model.hpp"
+
+namespace voxnorm::detail {
+
+// The balls tried, smallest first; each only if every smaller one passed. The first is a gate:
+// its plane is not used, only the balls from plane_first_used on give one.
+inline constexpr double plane_refit_radii[] = {4, 6, 9, 13, 18, 25};
+inline constexpr std::size_t plane_first_used = 1;
+// The voxel's face: the shell voxels in the ball whose normals are within feature_face_deg of
+// the voxel's own (smoothing.hpp; the edge refit's face), and, beyond the first ball that
+// passes, within plane_slab cells of the slab of the plane found so far (other faces lie beyond
+// it, even parallel ones). In a ball of radius R it is a digital plane when
+//  * it holds at least plane_min_fill of the voxels that a plane through the ball's centre
+//    would (π R² |v|₁: the shell of a digital plane has |v|₁ voxels a unit of area), so that
+//    half a disc at the face's edge passes, and a strip along a cylinder does not;
+//  * the smallest eigenvalue of its centres' covariance is at most |v|₁²/12 + plane_margin / R.
+//    Over 60 random digital planes it exceeded |v|₁²/12 by at most 0.022 at R = 5, 0.016 at 9
+//    and 0.004 at 13 (session 14);
+//  * up to plane_turn_radius, its normals do not turn with the position: a linear fit of their
+//    components in the plane against the position changes by at most plane_max_turn_across_deg
+//    over the radius (a sphere of radius 40 turns by 8.6° over 6 cells). In the small balls the
+//    slab test alone lets curved faces pass, because the selection by normal keeps a patch only
+//    as wide as its normals allow (superellipsoids 1.71 → 2.0–2.5° without this test). From R =
+//    13 on the slab test alone was as good, and the normals' sums cost most of the time there;
+//  * the plane is within plane_max_change_deg of the voxel's normal;
+//  * at plane_flat_check_radius and at the largest ball that passes, the face is flat: a quadric
+//    fitted to its centres curves by at most κ with κ·R/2 ≤ plane_max_error_deg (the voxels that
+//    take the plane lie up to R/2 away). The slab test, finer with the radius, still lets large
+//    spheres through: without this check a cap of a sphere of radius 100 measured 1.02° (0.80°
+//    without the refit, 0.84° with the check; test DefaultKeepsLargeSpheresRound).
+// The balls are tested around one voxel in plane_sample_spacing (on a lattice that meets any
+// plane about evenly), not around every voxel: a ball of 6 costs about 2 µs, and testing each
+// voxel made `default` three times slower (slabs 0.14° then, 0.11° with one sample in 8, 0.11°
+// with one in 16 before the flatness check). Each voxel of a sample's face within half the
+// sample's largest passing ball takes that plane (oriented like the voxel's normal, and only
+// within plane_max_change_deg of it); where several samples reach a voxel, the one with the
+// largest ball, then the nearest, then the first.
+inline constexpr int plane_sample_spacing = 16;
+inline constexpr double plane_slab = 2;
+inline constexpr double plane_min_fill = 0.4;
+inline constexpr double plane_margin = 0.12;
+inline constexpr double plane_max_turn_across_deg = 6;
+inline constexpr double plane_turn_radius = 9;
+inline constexpr double plane_max_change_deg = 15;
+inline constexpr double plane_flat_check_radius = 9;
+inline constexpr double plane_max_error_deg = 0.7;
+
+// `normals`: every shell voxel's (in rows.shell()'s order), replaced by the digital planes'
+// where a face passes; the same whatever `threads` is.
+void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, unsigned threads);
+
+}  // namespace voxnorm::detail

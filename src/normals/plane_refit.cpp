@@ -229,15 +229,38 @@ struct QuadricFit {
   }
 };
 
+// Calls visit(j, d) for the shell voxels j within `radius` of p that lie in `slab`.
+template <typename Visit>
+void for_ball_in_slab(const ShellRows& rows, const std::array<int, 3>& p, double radius, const Slab& slab,
+                      Visit&& visit) {
+  const int r = static_cast<int>(std::floor(radius));
+  for (int dz = -r; dz <= r; ++dz) {
+    int low, high;
+    if (!slab.rows(dz, radius, low, high)) continue;
+    for (int dy = std::max(-r, low); dy <= std::min(r, high); ++dy) {
+      const double rest = radius * radius - dy * dy - dz * dz;
+      if (rest < 0) continue;
+      int x0 = -static_cast<int>(std::floor(std::sqrt(rest))), x1 = -x0;
+      if (slab.cells(dy, dz, x0, x1)) for_row_segment(rows, p, dy, dz, x0, x1, visit);
+    }
+  }
+}
+
+// Unit vectors e1, e2 with (e1, e2, n) a right-handed frame.
+void tangent_frame(const Vec3& n, Vec3& e1, Vec3& e2) {
+  const Vec3 helper = std::abs(n[0]) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+  e1 = unit_sum_or(cross(helper, n), Vec3{0, 0, 1});
+  e2 = cross(n, e1);
+}
+
 // The largest ball around shell voxel i whose face is a digital plane, and that plane; 0 when
 // none is.
 double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double cos_face,
                 Vec3& plane, Slab& slab) {
   const auto& p = rows.shell()[i];
   const Vec3& n = normals[i];
-  const Vec3 helper = std::abs(n[0]) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
-  const Vec3 e1 = unit_sum_or(cross(helper, n), Vec3{0, 0, 1});
-  const Vec3 e2 = cross(n, e1);
+  Vec3 e1, e2;
+  tangent_frame(n, e1, e2);
   FaceMoments face;
   bool with_normals = true;
   auto add = [&](std::size_t j, const std::array<int, 3>& d) {
@@ -257,26 +280,14 @@ double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::si
   // Whether the face within `radius` is flat enough for the plane `v`: a voxel up to half the
   // radius away, where the face's curvature κ turns the true normal by κ·R/2, may take it.
   auto flat_enough = [&](const Vec3& v, double radius) {
-    const Vec3 g = std::abs(v[0]) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
-    const Vec3 f1 = unit_sum_or(cross(g, v), Vec3{0, 0, 1});
-    const Vec3 f2 = cross(v, f1);
+    Vec3 f1, f2;
+    tangent_frame(v, f1, f2);
     QuadricFit quadric;
-    const int r = static_cast<int>(std::floor(radius));
-    for (int dz = -r; dz <= r; ++dz) {
-      int low, high;
-      if (!slab.rows(dz, radius, low, high)) continue;
-      for (int dy = std::max(-r, low); dy <= std::min(r, high); ++dy) {
-        const double rest = radius * radius - dy * dy - dz * dz;
-        if (rest < 0) continue;
-        int x0 = -static_cast<int>(std::floor(std::sqrt(rest))), x1 = -x0;
-        if (!slab.cells(dy, dz, x0, x1)) continue;
-        for_row_segment(rows, p, dy, dz, x0, x1, [&](std::size_t j, const std::array<int, 3>& d) {
-          if (dot(normals[j], n) < cos_face) return;
-          const Vec3 o{double(d[0]), double(d[1]), double(d[2])};
-          quadric.add(dot(o, f1), dot(o, f2), dot(o, v));
-        });
-      }
-    }
+    for_ball_in_slab(rows, p, radius, slab, [&](std::size_t j, const std::array<int, 3>& d) {
+      if (dot(normals[j], n) < cos_face) return;
+      const Vec3 o{double(d[0]), double(d[1]), double(d[2])};
+      quadric.add(dot(o, f1), dot(o, f2), dot(o, v));
+    });
     return quadric.curvature() * radius / 2 <= plane_max_error_deg * M_PI / 180;
   };
   double found = 0;
@@ -364,25 +375,12 @@ void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, 
     const std::size_t i = samples[s];
     const Vec3& n = normals[i];
     const Vec3& v = planes[s];
-    const double half = reach[s] / 2;
-    const int r = static_cast<int>(std::floor(half));
-    const Slab& slab = slabs[s];
-    for (int dz = -r; dz <= r; ++dz) {
-      int low, high;
-      if (!slab.rows(dz, half, low, high)) continue;
-      for (int dy = std::max(-r, low); dy <= std::min(r, high); ++dy) {
-        const double rest = half * half - dy * dy - dz * dz;
-        if (rest < 0) continue;
-        int x0 = -static_cast<int>(std::floor(std::sqrt(rest))), x1 = -x0;
-        if (!slab.cells(dy, dz, x0, x1)) continue;
-        for_row_segment(rows, shell[i], dy, dz, x0, x1, [&](std::size_t j, const std::array<int, 3>& d) {
-          if (dot(normals[j], n) < cos_face || std::abs(dot(v, normals[j])) < cos_change) return;
-          const double distance = std::sqrt(double(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
-          Best& b = best[j];
-          if (reach[s] > b.ball || (reach[s] == b.ball && distance < b.distance)) b = {reach[s], distance, s};
-        });
-      }
-    }
+    for_ball_in_slab(rows, shell[i], reach[s] / 2, slabs[s], [&](std::size_t j, const std::array<int, 3>& d) {
+      if (dot(normals[j], n) < cos_face || std::abs(dot(v, normals[j])) < cos_change) return;
+      const double distance = std::sqrt(double(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+      Best& b = best[j];
+      if (reach[s] > b.ball || (reach[s] == b.ball && distance < b.distance)) b = {reach[s], distance, s};
+    });
   }
   // Written only now: everything above reads the normals as they came.
   for (std::size_t j = 0; j < shell.size(); ++j) {

@@ -246,13 +246,6 @@ void for_ball_in_slab(const ShellRows& rows, const std::array<int, 3>& p, double
   }
 }
 
-// Unit vectors e1, e2 with (e1, e2, n) a right-handed frame.
-void tangent_frame(const Vec3& n, Vec3& e1, Vec3& e2) {
-  const Vec3 helper = std::abs(n[0]) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
-  e1 = unit_sum_or(cross(helper, n), Vec3{0, 0, 1});
-  e2 = cross(n, e1);
-}
-
 // The largest ball around shell voxel i whose face is a digital plane, and that plane; 0 when
 // none is.
 double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double cos_face,

@@ -280,9 +280,8 @@ Vec3 FeatureSmoothing::lean_off(const Vec3& smoothed, const Vec3& n, const LeanS
   const double a0 = s[0];
   if (!(a0 > 0)) return smoothed;
   // A basis (e1, e2) of the tangent plane, and the sums in it: t = (e1·d, e2·d).
-  const Vec3 helper = std::abs(n[0]) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
-  const Vec3 e1 = unit_sum_or(cross(helper, n), Vec3{0, 0, 1});
-  const Vec3 e2 = cross(n, e1);
+  Vec3 e1, e2;
+  tangent_frame(n, e1, e2);
   const double second[3][3] = {{s[4], s[7], s[8]}, {s[7], s[5], s[9]}, {s[8], s[9], s[6]}};  // Σ v·d dᵀ
   auto quadratic = [&](const Vec3& p, const Vec3& q) {
     double sum = 0;

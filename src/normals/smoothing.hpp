@@ -12,13 +12,12 @@
 #include <vector>
 
 #include "bit_rows.hpp"
+#include "estimators.hpp"
 #include "voxnorm/model.hpp"
 #include "voxnorm/normal_table.hpp"
 #include "voxnorm/surface.hpp"
 
 namespace voxnorm::detail {
-
-struct FirstEstimate;
 
 // The surface's shell list seen by grid row (y, z): memory proportional to the shell and the
 // rows, not to the grid. Each row also holds its shell cells as bits, so that the shell voxels
@@ -263,6 +262,14 @@ inline constexpr int feature_min_line_voxels = 5;
 inline Vec3 unit_sum_or(const Vec3& sum, const Vec3& own) {
   const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
   return length > 1e-12 ? Vec3{sum[0] / length, sum[1] / length, sum[2] / length} : own;
+}
+
+// Unit vectors e1, e2 with (e1, e2, n) a right-handed frame of the plane normal to unit n (the
+// lean fit's, and the plane refit's).
+inline void tangent_frame(const Vec3& n, Vec3& e1, Vec3& e2) {
+  const Vec3 helper = std::abs(n[0]) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+  e1 = unit_sum_or(cross(helper, n), Vec3{0, 0, 1});
+  e2 = cross(n, e1);
 }
 
 // A voxel's normal refitted to its face's plane (or `smoothed` where the plane is not used).

@@ -56,3 +56,5 @@ if(NOT VOXNORM_SANITIZE)
   add_test(NAME Package.FindPackageAfterInstall
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 endif()
+voxnorm_test(process_heap_test process_heap_test.cpp ${PROJECT_SOURCE_DIR}/apps/voxnorm/process_heap.cpp)
+target_include_directories(process_heap_test PRIVATE ${PROJECT_SOURCE_DIR}/apps/voxnorm)

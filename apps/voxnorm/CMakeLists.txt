@@ -3,6 +3,7 @@ find_package(nlohmann_json CONFIG REQUIRED)
 add_executable(voxnorm_cli
   main.cpp
   cli_common.cpp
+  process_heap.cpp
   cmd_info.cpp
   cmd_convert.cpp
   cmd_normals.cpp

@@ -1,8 +1,10 @@
 // voxnorm: surface normals for Westwood voxel models. This file only wires the subcommands.
 #include "cli_common.hpp"
+#include "process_heap.hpp"
 
 int main(int argc, char** argv) {
   using namespace voxnorm::cli;
+  prepare_process_heap();  // before anything allocates much (process_heap.hpp)
   CLI::App app{"voxnorm: read, check and recompute the normals of Westwood VXL/HVA voxel models"};
   app.footer(
       "Exit codes: 0 success, 1 bad usage, 2 unreadable or invalid input, 3 output could not be "

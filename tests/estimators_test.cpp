@@ -179,10 +179,14 @@ TEST(Estimators, DefaultFacesTheAirItTouches) {
 // (about 1/tan θ cells), and until session 14 `default` banded with them: on the central 40 × 40
 // of this box's top, 3.92° mean at θ = 2°, 4.57° at 6° and 2.59° at 9° (every other method
 // alike). The top's voxels now take the digital plane through the face (plane_refit.hpp):
-// 0.31°, 0.05° and 0.02°. Asked for only those voxels, `default` gives the normals it gives
-// them among the whole shell, and the same on any number of threads.
+// 0.31°, 0.05° and 0.02° in session 14; closer still to an axis the flatness test turned down
+// most samples until session 15, when its early test took the digital planes' own curvature into
+// account: at θ = 1° 0.56° mean with voxels 12.8° off then (0.40°, worst 1.25° now), at 3° 0.30°
+// with voxels 10.6° off (0.11°, worst 3.27°), at 2° 0.22° (worst 0.34°). Asked for only those
+// voxels, `default` gives the normals it gives them among the whole shell, and the same on any
+// number of threads.
 TEST(Estimators, DefaultTakesTheDigitalPlaneOfANearAxisFace) {
-  for (const double tilt : {2.0, 6.0, 9.0}) {
+  for (const double tilt : {1.0, 2.0, 3.0, 6.0, 9.0}) {
     SCOPED_TRACE(tilt);
     const double a = tilt * M_PI / 180, b = 1.3 * M_PI / 180;
     Vec3 n{std::sin(a), std::sin(b), std::cos(a) * std::cos(b)};
@@ -217,8 +221,8 @@ TEST(Estimators, DefaultTakesTheDigitalPlaneOfANearAxisFace) {
       EXPECT_EQ(asked[k], all[where[k]]);
     }
     std::printf("default on a top tilted %.0f°: mean %.2f, max %.2f\n", tilt, sum / top.size(), worst);
-    EXPECT_LE(sum / top.size(), 0.6);
-    EXPECT_LE(worst, 3.0);
+    EXPECT_LE(sum / top.size(), 0.45);
+    EXPECT_LE(worst, 3.5);
   }
 }
 

@@ -246,6 +246,19 @@ void for_ball_in_slab(const ShellRows& rows, const std::array<int, 3>& p, double
   }
 }
 
+// Whether the slab test at `radius` alone keeps the plane within plane_max_error_deg of the
+// surface at the voxels that take it. Over a ball of radius R a surface of curvature κ (a sphere
+// of radius 1/κ; a cylinder's is less) spreads the heights of the face's centres about its
+// plane by a variance of κ²R⁴/48 beyond the digitization's |v|₁²/12, so a face that passes
+// (plane_margin / R of extra variance) curves by κ ≤ √(48·plane_margin / R⁵), and its normal
+// turns by at most κ·R/2 = √(12·plane_margin / R³) up to R/2 away: 2.5° at R = 9, 1.5° at 13,
+// 0.90° at 18, 0.55° at 25. From R ≈ 21 on that is within plane_max_error_deg, and the quadric
+// (which a single terrace step in the ball of a plane within 2° of an axis makes curve by up to
+// 1.4° there, session 15) is not needed.
+bool slab_bounds_curvature(double radius) {
+  return std::sqrt(12 * plane_margin / (radius * radius * radius)) <= plane_max_error_deg * M_PI / 180;
+}
+
 // The largest ball around shell voxel i whose face is a digital plane, and that plane; 0 when
 // none is.
 double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double cos_face,
@@ -270,9 +283,9 @@ double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::si
   auto segment = [&](int dy, int dz, int x0, int x1) {
     if (!in_slab || slab.cells(dy, dz, x0, x1)) for_row_segment(rows, p, dy, dz, x0, x1, add);
   };
-  // Whether the face within `radius` is flat enough for the plane `v`: a voxel up to half the
-  // radius away, where the face's curvature κ turns the true normal by κ·R/2, may take it.
-  auto flat_enough = [&](const Vec3& v, double radius) {
+  // The error that the face's curvature κ within `radius` gives the plane `v` at a voxel half
+  // the radius away (κ·R/2, radians; infinite where the quadric is undefined).
+  auto flat_error = [&](const Vec3& v, double radius) {
     Vec3 f1, f2;
     tangent_frame(v, f1, f2);
     QuadricFit quadric;
@@ -281,8 +294,9 @@ double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::si
       const Vec3 o{double(d[0]), double(d[1]), double(d[2])};
       quadric.add(dot(o, f1), dot(o, f2), dot(o, v));
     });
-    return quadric.curvature() * radius / 2 <= plane_max_error_deg * M_PI / 180;
+    return quadric.curvature() * radius / 2;
   };
+  double error_at_check = 0;
   double found = 0;
   const auto& balls = ball_rows();
   for (std::size_t k = 0; k < radius_count; ++k) {
@@ -321,14 +335,20 @@ double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::si
     }
     if (plane_refit_radii[k] < plane_refit_radii[plane_first_used]) continue;  // a gate only
     // The slab test, however fine, lets a gentle curvature through: the face must also be flat
-    // enough, checked here once the ball is wide enough to tell (and a larger one is not tried
-    // where it is not), and in the largest ball below.
-    if (plane_refit_radii[k] == plane_flat_check_radius && !flat_enough(candidate, plane_refit_radii[k]))
-      return 0;
+    // enough in the largest ball that passes (below). Here, once the ball is wide enough to
+    // tell, a face curved beyond what digitization gives a plane is turned down at once (no
+    // larger ball is tried).
+    if (plane_refit_radii[k] == plane_flat_check_radius) {
+      error_at_check = flat_error(candidate, plane_refit_radii[k]);
+      if (!(error_at_check <= plane_flat_exit_deg * M_PI / 180)) return 0;
+    }
     plane = candidate;
     found = plane_refit_radii[k];
   }
-  if (found > 0 && found != plane_flat_check_radius && !flat_enough(plane, found)) return 0;
+  if (found > 0 && !slab_bounds_curvature(found)) {
+    const double error = found == plane_flat_check_radius ? error_at_check : flat_error(plane, found);
+    if (!(error <= plane_max_error_deg * M_PI / 180)) return 0;
+  }
   return found;
 }
 

@@ -40,11 +40,19 @@ inline constexpr std::size_t plane_first_used = 1;
 //    as wide as its normals allow (superellipsoids 1.71 → 2.0–2.5° without this test). From R =
 //    13 on the slab test alone was as good, and the normals' sums cost most of the time there;
 //  * the plane is within plane_max_change_deg of the voxel's normal;
-//  * at plane_flat_check_radius and at the largest ball that passes, the face is flat: a quadric
-//    fitted to its centres curves by at most κ with κ·R/2 ≤ plane_max_error_deg (the voxels that
-//    take the plane lie up to R/2 away). The slab test, finer with the radius, still lets large
-//    spheres through: without this check a cap of a sphere of radius 100 measured 1.02° (0.80°
-//    without the refit, 0.84° with the check; test DefaultKeepsLargeSpheresRound).
+//  * in the largest ball that passes, the face is flat: a quadric fitted to its centres curves
+//    by at most κ with κ·R/2 ≤ plane_max_error_deg (the voxels that take the plane lie up to R/2
+//    away). The slab test, finer with the radius, still lets large spheres through: without this
+//    check a cap of a sphere of radius 100 measured 1.02° (0.80° without the refit, 0.84° with
+//    the check; test DefaultKeepsLargeSpheresRound). At plane_flat_check_radius a face whose
+//    κ·R/2 exceeds plane_flat_exit_deg is turned down at once, without the larger balls: no
+//    digital plane curves that much there. Over 400 random digital planes (session 15) the
+//    quadric's κ·R/2 at R = 9 reached 3.81° (p99 1.34°; 3.67° for planes within 3° of an axis,
+//    more than half of which exceed plane_max_error_deg there), 0.83° at R = 18 and 0.16° at
+//    R = 25. Until session 15 this early test was plane_max_error_deg itself, which turned down
+//    half the samples of near-axis planes (slabs 0.18° then, 0.11° now; on seed 1, 1.19° and
+//    0.81°); the 10⁶-voxel sphere costs about 40 % more since, as its samples now grow their
+//    balls to 25 before the last test turns them down.
 // The balls are tested around one voxel in plane_sample_spacing (on a lattice that meets any
 // plane about evenly), not around every voxel: a ball of 6 costs about 2 µs, and testing each
 // voxel made `default` three times slower (slabs 0.14° then, 0.11° with one sample in 8, 0.11°
@@ -61,6 +69,7 @@ inline constexpr double plane_turn_radius = 9;
 inline constexpr double plane_max_change_deg = 15;
 inline constexpr double plane_flat_check_radius = 9;
 inline constexpr double plane_max_error_deg = 0.7;
+inline constexpr double plane_flat_exit_deg = 4;
 
 // `normals`: every shell voxel's (in rows.shell()'s order), replaced by the digital planes'
 // where a face passes; the same whatever `threads` is.

@@ -44,15 +44,19 @@ inline constexpr std::size_t plane_first_used = 1;
 //    by at most κ with κ·R/2 ≤ plane_max_error_deg (the voxels that take the plane lie up to R/2
 //    away). The slab test, finer with the radius, still lets large spheres through: without this
 //    check a cap of a sphere of radius 100 measured 1.02° (0.80° without the refit, 0.84° with
-//    the check; test DefaultKeepsLargeSpheresRound). At plane_flat_check_radius a face whose
-//    κ·R/2 exceeds plane_flat_exit_deg is turned down at once, without the larger balls: no
-//    digital plane curves that much there. Over 400 random digital planes (session 15) the
-//    quadric's κ·R/2 at R = 9 reached 3.81° (p99 1.34°; 3.67° for planes within 3° of an axis,
-//    more than half of which exceed plane_max_error_deg there), 0.83° at R = 18 and 0.16° at
-//    R = 25. Until session 15 this early test was plane_max_error_deg itself, which turned down
-//    half the samples of near-axis planes (slabs 0.18° then, 0.11° now; on seed 1, 1.19° and
-//    0.81°); the 10⁶-voxel sphere costs about 40 % more since, as its samples now grow their
-//    balls to 25 before the last test turns them down.
+//    the check; test DefaultKeepsLargeSpheresRound). From R ≈ 21 on the slab test alone bounds
+//    that error (slab_bounds_curvature in plane_refit.cpp), and the quadric is not fitted. At
+//    plane_flat_check_radius a face whose κ·R/2 exceeds plane_flat_exit_deg is turned down at
+//    once, without the larger balls: no digital plane curves that much there. Over 400 random
+//    digital planes (session 15) the quadric's κ·R/2 at R = 9 reached 3.81° (p99 1.34°; 3.67°
+//    for planes within 3° of an axis, more than half of which exceed plane_max_error_deg there),
+//    and for planes within 2° of an axis 2.6° at R = 13, 1.9° at 18 and 1.4° at 25: a single
+//    terrace step in the ball bends the quadric. Until session 15 the early test was
+//    plane_max_error_deg itself and the last one was made at every radius, which turned down
+//    most samples of planes within a few degrees of an axis (top tilted 1°: 0.56° mean, voxels
+//    12.8° off; 0.40° and 1.25° since; slabs 0.18° → 0.11°). The 10⁶-voxel sphere costs about
+//    30 % more since (in-process, 1.85–1.97 s → 2.41–2.50 s): its samples, which pass the early
+//    test, grow their balls further before the slab or the last test turns them down.
 // The balls are tested around one voxel in plane_sample_spacing (on a lattice that meets any
 // plane about evenly), not around every voxel: a ball of 6 costs about 2 µs, and testing each
 // voxel made `default` three times slower (slabs 0.14° then, 0.11° with one sample in 8, 0.11°

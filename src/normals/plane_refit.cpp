@@ -205,7 +205,8 @@ struct QuadricFit {
       for (int j = i; j < 6; ++j) a[i][j] += f[i] * f[j];
     }
   }
-  double curvature() const {
+  // The coefficients (a, b, c, d, e, f); false when the fit is singular.
+  bool solve(double out[6]) const {
     auto m = a;
     for (int i = 0; i < 6; ++i)
       for (int j = 0; j < i; ++j) m[i][j] = m[j][i];
@@ -214,8 +215,7 @@ struct QuadricFit {
       int pivot = c;
       for (int r = c + 1; r < 6; ++r)
         if (std::abs(m[r][c]) > std::abs(m[pivot][c])) pivot = r;
-      if (!(std::abs(m[pivot][c]) > 1e-9 * std::max(1.0, std::abs(m[0][0]))))
-        return std::numeric_limits<double>::infinity();
+      if (!(std::abs(m[pivot][c]) > 1e-9 * std::max(1.0, std::abs(m[0][0])))) return false;
       std::swap(m[c], m[pivot]);
       std::swap(x[c], x[pivot]);
       for (int r = 0; r < 6; ++r) {
@@ -225,7 +225,13 @@ struct QuadricFit {
         x[r] -= factor * x[c];
       }
     }
-    return std::abs(x[3] / m[3][3]) + std::abs(x[5] / m[5][5]) + std::abs(x[4] / m[4][4]) / 2;
+    for (int i = 0; i < 6; ++i) out[i] = x[i] / m[i][i];
+    return true;
+  }
+  double curvature() const {
+    double x[6];
+    if (!solve(x)) return std::numeric_limits<double>::infinity();
+    return std::abs(x[3]) + std::abs(x[5]) + std::abs(x[4]) / 2;
   }
 };
 
@@ -285,16 +291,39 @@ double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::si
   };
   // The error that the face's curvature κ within `radius` gives the plane `v` at a voxel half
   // the radius away (κ·R/2, radians; infinite where the quadric is undefined).
+  Vec3 f1, f2;
+  QuadricFit quadric;
   auto flat_error = [&](const Vec3& v, double radius) {
-    Vec3 f1, f2;
     tangent_frame(v, f1, f2);
-    QuadricFit quadric;
+    quadric = QuadricFit{};
     for_ball_in_slab(rows, p, radius, slab, [&](std::size_t j, const std::array<int, 3>& d) {
       if (dot(normals[j], n) < cos_face) return;
       const Vec3 o{double(d[0]), double(d[1]), double(d[2])};
       quadric.add(dot(o, f1), dot(o, f2), dot(o, v));
     });
     return quadric.curvature() * radius / 2;
+  };
+  // Whether the plane `v` is nearer the normals of the face's quadric (`quadric`, fitted in the
+  // frame f1, f2, v) than the voxels' own normals are, by plane_closer_factor in RMS angle, over
+  // the face's voxels within radius / 2 that would take it.
+  auto plane_closer = [&](const Vec3& v, double radius) {
+    double c[6];
+    if (!quadric.solve(c)) return false;
+    static const double cos_change = std::cos(plane_max_change_deg * M_PI / 180);
+    double plane_sq = 0, own_sq = 0;
+    long count = 0;
+    for_ball_in_slab(rows, p, radius / 2, slab, [&](std::size_t j, const std::array<int, 3>& d) {
+      if (dot(normals[j], n) < cos_face || std::abs(dot(v, normals[j])) < cos_change) return;
+      const Vec3 o{double(d[0]), double(d[1]), double(d[2])};
+      const double u = dot(o, f1), w = dot(o, f2);
+      const double hu = c[1] + 2 * c[3] * u + c[4] * w, hw = c[2] + c[4] * u + 2 * c[5] * w;
+      const Vec3 q = normalized_or_zero(Vec3{v[0] - hu * f1[0] - hw * f2[0], v[1] - hu * f1[1] - hw * f2[1],
+                                             v[2] - hu * f1[2] - hw * f2[2]});
+      const double to_plane = std::acos(std::clamp(dot(q, v), -1.0, 1.0));
+      const double to_own = std::acos(std::clamp(std::abs(dot(q, normals[j])), -1.0, 1.0));
+      plane_sq += to_plane * to_plane, own_sq += to_own * to_own, ++count;
+    });
+    return count > 0 && plane_sq < plane_closer_factor * plane_closer_factor * own_sq;
   };
   double error_at_check = 0;
   double found = 0;
@@ -347,7 +376,9 @@ double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::si
   }
   if (found > 0 && !slab_bounds_curvature(found)) {
     const double error = found == plane_flat_check_radius ? error_at_check : flat_error(plane, found);
-    if (!(error <= plane_max_error_deg * M_PI / 180)) return 0;
+    if (!(error <= plane_max_error_deg * M_PI / 180)) {
+      if (!plane_closer(plane, found)) return 0;  // (`quadric` is the fit at `found`)
+    }
   }
   return found;
 }

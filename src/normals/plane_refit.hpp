@@ -57,6 +57,16 @@ inline constexpr std::size_t plane_first_used = 1;
 //    12.8° off; 0.40° and 1.25° since; slabs 0.18° → 0.11°). The 10⁶-voxel sphere costs about
 //    30 % more since (in-process, 1.85–1.97 s → 2.41–2.50 s): its samples, which pass the early
 //    test, grow their balls further before the slab or the last test turns them down.
+//  * or, where it is not that flat, the plane is nearer the surface than the voxels' normals
+//    are: over the face's voxels within R/2 that would take it, the RMS angle between the
+//    plane and the quadric's normals is at most plane_closer_factor times that between their
+//    own normals and the quadric's. A large surface gently curved close to an axis bands with
+//    its terraces as a plane does, several degrees, while its plane over a ball of 9–18 is off
+//    by one or two (caps of spheres about 3° off an axis, radius 150, 300, 600: 3.21°, 3.67°,
+//    2.16° without this, 1.59°, 0.87°, 0.59° with it; session 15). The factor is a margin: the
+//    quadric is the reference of both, and near an axis a terrace step bends it as well (up to
+//    2.6° at R = 13, above). At 1 the cap of radius 100 measured 0.92°, at 0.7 0.86°, at 0.5
+//    0.83° (0.84° without; test DefaultKeepsLargeSpheresRound).
 // The balls are tested around one voxel in plane_sample_spacing (on a lattice that meets any
 // plane about evenly), not around every voxel: a ball of 6 costs about 2 µs, and testing each
 // voxel made `default` three times slower (slabs 0.14° then, 0.11° with one sample in 8, 0.11°
@@ -74,6 +84,7 @@ inline constexpr double plane_max_change_deg = 15;
 inline constexpr double plane_flat_check_radius = 9;
 inline constexpr double plane_max_error_deg = 0.7;
 inline constexpr double plane_flat_exit_deg = 4;
+inline constexpr double plane_closer_factor = 0.5;
 
 // `normals`: every shell voxel's (in rows.shell()'s order), replaced by the digital planes'
 // where a face passes; the same whatever `threads` is.

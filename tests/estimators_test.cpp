@@ -250,6 +250,39 @@ TEST(Estimators, DefaultKeepsLargeSpheresRound) {
   EXPECT_LE(sum / cap.size(), 0.9);
 }
 
+// A large surface curved gently close to an axis bands with its terraces as a near-axis plane
+// does, but over the plane refit's balls it is not flat enough for the 0.7° budget. Where the
+// plane is still much nearer the surface than the voxels' normals are, it is taken
+// (plane_refit.hpp): caps of spheres about 3° off an axis, radius 300 and 600, measured 3.67° and
+// 2.89° at the start of session 15, 0.87° and 0.59° since.
+TEST(Estimators, DefaultTakesPlanesOnLargeNearAxisCurves) {
+  for (const double radius : {300.0, 600.0}) {
+    SCOPED_TRACE(radius);
+    const int n = 96;
+    const Vec3 c{n / 2 + 0.31 - radius * 0.05, n / 2 - 0.17 + radius * 0.03, 30 - radius};
+    const VoxelGrid grid = digitize(
+        [&](const Vec3& p) {
+          return std::max({std::hypot(p[0] - c[0], p[1] - c[1], p[2] - c[2]) - radius, 2 - p[2],
+                           p[0] - (n - 2), 2 - p[0], p[1] - (n - 2), 2 - p[1]});
+        },
+        n, n, 40, [](int, int, int) { return std::uint8_t{1}; });
+    const Surface surface(grid, ShellPolicy::shell26);
+    const std::vector<Vec3> normals = estimate_normals(surface, surface.shell(), NormalOptions{});
+    double sum = 0;
+    std::size_t count = 0;
+    for (std::size_t k = 0; k < surface.shell().size(); ++k) {
+      const auto& p = surface.shell()[k];
+      if (p[0] < 24 || p[0] >= n - 24 || p[1] < 24 || p[1] >= n - 24 || p[2] < 6) continue;
+      const Vec3 d{p[0] + 0.5 - c[0], p[1] + 0.5 - c[1], p[2] + 0.5 - c[2]};
+      const double length = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+      sum += angle_degrees(normals[k], {d[0] / length, d[1] / length, d[2] / length}), ++count;
+    }
+    ASSERT_GT(count, 2000u);
+    std::printf("default on a cap of radius %.0f near an axis: mean %.2f\n", radius, sum / count);
+    EXPECT_LE(sum / count, 1.2);
+  }
+}
+
 TEST(Estimators, DefaultOnPlatesAndCubes) {
   EXPECT_LE(stats_for(NormalMethod::best, "plate 24x24x1").max, 1e-6);  // the plate normal, exactly
   const ErrorStats faces = stats_for(NormalMethod::best, "cube 20 faces");

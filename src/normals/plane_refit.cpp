@@ -319,9 +319,8 @@ double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::si
       const double hu = c[1] + 2 * c[3] * u + c[4] * w, hw = c[2] + c[4] * u + 2 * c[5] * w;
       const Vec3 q = normalized_or_zero(Vec3{v[0] - hu * f1[0] - hw * f2[0], v[1] - hu * f1[1] - hw * f2[1],
                                              v[2] - hu * f1[2] - hw * f2[2]});
-      const double to_plane = std::acos(std::clamp(dot(q, v), -1.0, 1.0));
-      const double to_own = std::acos(std::clamp(std::abs(dot(q, normals[j])), -1.0, 1.0));
-      plane_sq += to_plane * to_plane, own_sq += to_own * to_own, ++count;
+      // 2·(1 − cos θ) for θ² (within 2 % up to 25°, and without acos).
+      plane_sq += 2 * (1 - dot(q, v)), own_sq += 2 * (1 - std::abs(dot(q, normals[j]))), ++count;
     });
     return count > 0 && plane_sq < plane_closer_factor * plane_closer_factor * own_sq;
   };

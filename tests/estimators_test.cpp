@@ -107,10 +107,10 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
     SCOPED_TRACE(family);
     EXPECT_EQ(r.raw.flips, 0u);
     if (family == "cube-edge") continue;  // sharp edges have no target (reported apart)
-    // Superellipsoids miss the 0.3° on RA2 (0.33, README): their curvature changes fast along the
-    // surface, and there the lean taken off (σ² times the gradient of the mean curvature) is a
-    // first-order estimate. Guarded at their level.
-    const double allowed = family == "superellipsoid" ? 0.4 : 0.3;
+    // Superellipsoids miss the 0.3° on RA2 (0.31, README; 0.33 until session 16): their
+    // curvature changes fast along the surface, and there the lean taken off (σ² times the
+    // gradient of the mean curvature) is a first-order estimate. Guarded near their level.
+    const double allowed = family == "superellipsoid" ? 0.35 : 0.3;
     EXPECT_LE(r.ra2.mean - r.ra2_floor, allowed);
     EXPECT_LE(r.ts.mean - r.ts_floor, allowed);
   }
@@ -120,6 +120,12 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
   EXPECT_LE(by_family["capsule"].raw.mean, 1.5);
   EXPECT_LE(by_family["slab"].raw.mean, 1.5);
   EXPECT_LE(by_family["superellipsoid"].raw.mean, 1.9);
+  // Since session 16 the lean fit takes the curvature from the normals where it can
+  // (FeatureSmoothing::normals_curvature): spheres 0.97° → 0.91°, ellipsoids 1.30° → 1.24°,
+  // superellipsoids 1.67° → 1.57°. Guarded between the two.
+  EXPECT_LE(by_family["sphere"].raw.mean, 0.94);
+  EXPECT_LE(by_family["ellipsoid"].raw.mean, 1.27);
+  EXPECT_LE(by_family["superellipsoid"].raw.mean, 1.62);
   EXPECT_LE(by_family["bowl"].raw.mean, 3.0);
   EXPECT_LE(by_family["plate"].raw.max, 1.0);
   EXPECT_EQ(by_family["cube-face"].raw.max, 0.0);

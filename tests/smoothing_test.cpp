@@ -118,7 +118,7 @@ TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
           },
           19, 19, 13, [](int, int, int) { return std::uint8_t{1}; }),
   };
-  std::size_t near_edges = 0, compared = 0, moved = 0;
+  std::size_t near_edges = 0, compared = 0, moved = 0, curvatures = 0;
   for (const VoxelGrid& grid : shapes) {
     const Surface surface(grid, ShellPolicy::shell26);
     const detail::ShellRows rows(surface);
@@ -140,8 +140,18 @@ TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
           // The voxels in shell order with one RowCache, as estimate.cpp smooths them: the
           // windows shifted along each row (over the voxels of share 0 too, which skip the
           // gathering) give the same bytes as gathered afresh.
-          detail::FeatureSmoothing::RowCache cache;
+          detail::FeatureSmoothing::RowCache cache, curvature_cache;
           for (std::size_t i = 0; i < normals.size(); ++i) {
+            // The normals' curvature: the same bits gathered (with and without the cache) and walked.
+            const double walked_curvature = smoothing.normals_curvature_walk(rows, normals, i);
+            for (const double h : {smoothing.normals_curvature(rows, normals, i),
+                                   smoothing.normals_curvature(rows, normals, i, &curvature_cache)}) {
+              ASSERT_EQ(std::isnan(h), std::isnan(walked_curvature)) << radius << " " << i;
+              if (!std::isnan(h)) {
+                ASSERT_EQ(h, walked_curvature) << radius << " " << i;
+              }
+            }
+            curvatures += !std::isnan(walked_curvature);
             const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;  // shares 0 to 1
             detail::FeatureSmoothing::FaceSums a, b, c;
             const Vec3 gathered = smoothing.smooth(rows, normals, i, disagreement, &a);
@@ -178,6 +188,81 @@ TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
   EXPECT_GT(near_edges, 1000u);
   EXPECT_EQ(compared, near_edges);
   EXPECT_GT(moved, 1000u);  // the leans were taken off somewhere, by every way alike
+  EXPECT_GT(curvatures, 1000u);
+}
+
+// The curvature of the lean fit, from the normals (here the true ones at the voxel centres): on a
+// sphere of radius R the centres' normals give 1/ρ, ρ their distance from the centre (about R − 1
+// to R; compared with 1/(R − 0.5)); on a cylinder half that; on a plane 0; and nothing where the ball reaches
+// another face.
+TEST(FeatureSmoothing, TakesTheCurvatureFromTheNormals) {
+  const Vec3 c{16.3, 15.8, 16.1};
+  const double R = 12;
+  const VoxelGrid ball =
+      digitize([&](const Vec3& p) { return std::hypot(p[0] - c[0], p[1] - c[1], p[2] - c[2]) - R; }, 33, 33,
+               33, [](int, int, int) { return std::uint8_t{1}; });
+  // A cylinder along z, longer than the grid (its ends are cut off by the grid's faces).
+  const VoxelGrid rod = digitize([&](const Vec3& p) { return std::hypot(p[0] - c[0], p[1] - c[1]) - R; }, 33,
+                                 33, 20, [](int, int, int) { return std::uint8_t{1}; });
+  const detail::FeatureSmoothing smoothing(detail::smoothing_radius, detail::feature_angle_deg);
+  for (const bool cylinder : {false, true}) {
+    SCOPED_TRACE(cylinder);
+    const Surface surface(cylinder ? rod : ball, ShellPolicy::shell26);
+    const detail::ShellRows rows(surface);
+    std::vector<Vec3> normals;
+    for (const auto& p : surface.shell()) {
+      const Vec3 d{p[0] + 0.5 - c[0], p[1] + 0.5 - c[1], cylinder ? 0.0 : p[2] + 0.5 - c[2]};
+      const double l = std::sqrt(detail::dot(d, d));
+      normals.push_back({d[0] / l, d[1] / l, d[2] / l});
+    }
+    std::size_t measured = 0;
+    double error = 0;
+    for (std::size_t i = 0; i < normals.size(); ++i) {
+      const auto& p = surface.shell()[i];
+      if (cylinder && (p[2] < 5 || p[2] > 14)) continue;  // the grid's ends are not the cylinder's
+      const double h = smoothing.normals_curvature(rows, normals, i);
+      ASSERT_FALSE(std::isnan(h)) << i;  // over 4 cells the normals turn by 19° at most
+      const double expected = (cylinder ? 0.5 : 1.0) / (R - 0.5);
+      EXPECT_NEAR(h, expected, 0.06 * expected) << i;
+      error += std::abs(h - expected) / expected;
+      ++measured;
+    }
+    EXPECT_GT(measured, 500u);
+    EXPECT_LT(error / measured, 0.03);
+  }
+  // A box: 0 on its faces, NaN next to its edges (within the ball of 4).
+  constexpr int lo = 4, hi = 20;
+  const Surface surface(box(24, lo, hi), ShellPolicy::shell26);
+  const detail::ShellRows rows(surface);
+  std::vector<Vec3> normals;  // the faces' (the mean of two or three at edges and corners)
+  for (const auto& p : surface.shell()) {
+    Vec3 n{0, 0, 0};
+    for (int a = 0; a < 3; ++a) n[a] = p[a] == lo ? -1 : p[a] == hi - 1 ? 1 : 0;
+    const double l = std::sqrt(detail::dot(n, n));
+    normals.push_back({n[0] / l, n[1] / l, n[2] / l});
+  }
+  std::size_t flat = 0, edge = 0;
+  for (std::size_t i = 0; i < normals.size(); ++i) {
+    const auto& p = surface.shell()[i];
+    int margin = hi, faces = 0;  // to the nearest edge of the voxel's face; 0 on edges and corners
+    for (int a = 0; a < 3; ++a) {
+      if (p[a] == lo || p[a] == hi - 1)
+        ++faces;
+      else
+        margin = std::min({margin, p[a] - lo, hi - 1 - p[a]});
+    }
+    if (faces > 1) margin = 0;
+    const double h = smoothing.normals_curvature(rows, normals, i);
+    if (margin > 4) {
+      EXPECT_NEAR(h, 0.0, 1e-12) << i;
+      ++flat;
+    } else if (margin < 3) {
+      EXPECT_TRUE(std::isnan(h)) << i;
+      ++edge;
+    }
+  }
+  EXPECT_GT(flat, 100u);
+  EXPECT_GT(edge, 100u);
 }
 
 // The lean taken off is FirstEstimate::lean times the slope of the curvature along the surface:

@@ -411,6 +411,16 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   // (FeatureSmoothing::correct_leans); then the voxels next to an edge are refitted to the plane
   // of their own face.
   smoothing.correct_leans(&estimates);
+  // The curvature whose gradient is fitted: the normals' where the ball is one face (see
+  // FeatureSmoothing::normals_curvature). Only the voxels whose lean is taken off or used.
+  detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
+    detail::FeatureSmoothing::RowCache cache;
+    for (std::size_t k = begin; k < end; ++k) {
+      if (estimates[k].lean == 0) continue;
+      const double h = smoothing.normals_curvature(rows, first, k, &cache);
+      if (!std::isnan(h)) estimates[k].curvature = h;
+    }
+  });
   // Every shell voxel is smoothed (the plane refit below reads its neighbours' smoothed normals).
   std::vector<Vec3> smoothed_shell(shell.size());
   detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {

@@ -88,26 +88,6 @@ double form(const std::array<double, 9>& M, const Vec3& x, const Vec3& y) {
   return s;
 }
 
-double determinant(const std::array<std::array<double, 3>, 3>& g) {
-  return g[0][0] * (g[1][1] * g[2][2] - g[1][2] * g[2][1]) -
-         g[0][1] * (g[1][0] * g[2][2] - g[1][2] * g[2][0]) +
-         g[0][2] * (g[1][0] * g[2][1] - g[1][1] * g[2][0]);
-}
-
-// The slopes (coefficients of u and v) of the least-squares fit c0 + c1·u + c2·v to a value
-// whose sums against (1, u, v) are `rhs`, G the sums of (1, u, v)(1, u, v)ᵀ; false when G is
-// singular (the face on one line).
-bool slopes(const std::array<std::array<double, 3>, 3>& g, const std::array<double, 3>& rhs, double det,
-            double out[2]) {
-  if (!(std::abs(det) > 1e-9 * std::max(1.0, g[1][1] * g[2][2]))) return false;
-  for (int column = 1; column < 3; ++column) {
-    auto m = g;
-    for (int row = 0; row < 3; ++row) m[row][column] = rhs[row];
-    out[column - 1] = determinant(m) / det;
-  }
-  return true;
-}
-
 // The plane of the face's sums if it passes the header's tests at `radius` (oriented like n).
 bool digital_plane(const FaceMoments& f, double radius, const Vec3& n, const Vec3& e1, const Vec3& e2,
                    Vec3& plane) {
@@ -135,11 +115,11 @@ bool digital_plane(const FaceMoments& f, double radius, const Vec3& n, const Vec
   const std::array<std::array<double, 3>, 3> g{{{c, su, sv},
                                                 {su, form(second, e1, e1), form(second, e1, e2)},
                                                 {sv, form(second, e1, e2), form(second, e2, e2)}}};
-  const double det = determinant(g);
+  const double det = determinant3(g);
   const Vec3 m{f.m[0], f.m[1], f.m[2]};
   double ja[2], jb[2];
-  if (!slopes(g, {dot(m, e1), form(f.md, e1, e1), form(f.md, e1, e2)}, det, ja) ||
-      !slopes(g, {dot(m, e2), form(f.md, e2, e1), form(f.md, e2, e2)}, det, jb))
+  if (!fit_slopes(g, {dot(m, e1), form(f.md, e1, e1), form(f.md, e1, e2)}, det, ja) ||
+      !fit_slopes(g, {dot(m, e2), form(f.md, e2, e1), form(f.md, e2, e2)}, det, jb))
     return false;
   const double turn = std::sqrt(ja[0] * ja[0] + ja[1] * ja[1] + jb[0] * jb[0] + jb[1] * jb[1]) * radius;
   if (!(turn <= plane_max_turn_across_deg * M_PI / 180)) return false;

@@ -192,6 +192,22 @@ Vec3 FeatureSmoothing::smooth_baseline(const ShellRows& rows, const std::vector<
               : smooth_gathered<false, false>(rows, normals, i, share, nullptr, cache);
 }
 
+VOXNORM_POPCOUNT_TARGET double FeatureSmoothing::curvature_popcount(const ShellRows& rows,
+                                                                    const std::vector<Vec3>& normals,
+                                                                    std::size_t i, RowCache* cache) const {
+  return curvature_gathered<true>(rows, normals, i, cache);
+}
+
+double FeatureSmoothing::normals_curvature(const ShellRows& rows, const std::vector<Vec3>& normals,
+                                           std::size_t i, RowCache* cache) const {
+  if (widest_run_ <= 16 && ball_cells_ <= gather_capacity) {
+    if (avx_) return curvature_avx(rows, normals, i, cache);
+    return popcount_ ? curvature_popcount(rows, normals, i, cache)
+                     : curvature_gathered<false>(rows, normals, i, cache);
+  }
+  return normals_curvature_walk(rows, normals, i);
+}
+
 Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
                               double disagreement, FaceSums* face, RowCache* cache) const {
   if (widest_run_ <= 16 && ball_cells_ <= gather_capacity) {
@@ -315,6 +331,59 @@ Vec3 FeatureSmoothing::lean_off(const Vec3& smoothed, const Vec3& n, const LeanS
   if (turn > max_lean_turn) f *= max_lean_turn / turn;
   const Vec3 g{x[1] * e1[0] + x[2] * e2[0], x[1] * e1[1] + x[2] * e2[1], x[1] * e1[2] + x[2] * e2[2]};
   return unit_sum_or(Vec3{smoothed[0] - f * g[0], smoothed[1] - f * g[1], smoothed[2] - f * g[2]}, smoothed);
+}
+
+double FeatureSmoothing::CurvatureSums::curvature(const Vec3& n) const {
+  if (leaves_face) return std::nan("");
+  Vec3 e1, e2;
+  tangent_frame(n, e1, e2);
+  const double second[9] = {t[4], t[7], t[8], t[7], t[5], t[9], t[8], t[9], t[6]};  // Σ v·d dᵀ
+  auto form = [](const double* M, const Vec3& x, const Vec3& y) {  // xᵀ M y, M row-major 3 × 3
+    double sum = 0;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) sum += x[a] * M[3 * a + b] * y[b];
+    return sum;
+  };
+  const Vec3 first{t[1], t[2], t[3]}, mass{m[0][0], m[1][0], m[2][0]};
+  const double md[9] = {m[0][1], m[0][2], m[0][3], m[1][1], m[1][2], m[1][3], m[2][1], m[2][2], m[2][3]};
+  const double u = dot(first, e1), v = dot(first, e2);
+  const std::array<std::array<double, 3>, 3> g{{{t[0], u, v},
+                                                {u, form(second, e1, e1), form(second, e1, e2)},
+                                                {v, form(second, e1, e2), form(second, e2, e2)}}};
+  const double det = determinant3(g);
+  double along1[2], along2[2];  // the slopes of n·e1 and of n·e2 along (u, v)
+  if (!fit_slopes(g, {dot(mass, e1), form(md, e1, e1), form(md, e1, e2)}, det, along1) ||
+      !fit_slopes(g, {dot(mass, e2), form(md, e2, e1), form(md, e2, e2)}, det, along2))
+    return std::nan("");
+  return (along1[0] + along2[1]) / 2;
+}
+
+double FeatureSmoothing::normals_curvature_walk(const ShellRows& rows, const std::vector<Vec3>& normals,
+                                                std::size_t i) const {
+  CurvatureSums sums;
+  const Vec3& n = normals[i];
+  for_neighbours(rows, rows.shell()[i], [&](std::size_t j, std::size_t cell) {
+    const Vec3& o = normals[j];
+    sums.add(o, n[0] * o[0] + n[1] * o[1] + n[2] * o[2], terms_.data() + cell * terms_per_cell, cos_face_);
+  });
+  return sums.curvature(n);
+}
+
+template <bool Popcount>
+double FeatureSmoothing::curvature_gathered(const ShellRows& rows, const std::vector<Vec3>& normals,
+                                            std::size_t i, RowCache* cache) const {
+  std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
+  const std::size_t n = widest_run_ > 8
+                            ? gather_neighbours<true, Popcount>(rows, rows.shell()[i], index, cell, cache)
+                            : gather_neighbours<false, Popcount>(rows, rows.shell()[i], index, cell, cache);
+  CurvatureSums sums;
+  const Vec3& own = normals[i];
+  for (std::size_t e = 0; e < n; ++e) {
+    const Vec3& o = normals[index[e]];
+    sums.add(o, own[0] * o[0] + own[1] * o[1] + own[2] * o[2],
+             terms_.data() + std::size_t{cell[e]} * terms_per_cell, cos_face_);
+  }
+  return sums.curvature(own);
 }
 
 bool FeatureSmoothing::near_edge(const FaceSums& face) const { return face.smallest_dot < cos_edge_; }

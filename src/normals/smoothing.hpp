@@ -155,6 +155,26 @@ class FeatureSmoothing {
   // corrected nor used.
   void correct_leans(const std::vector<FirstEstimate>* estimates) { estimates_ = estimates; }
   static constexpr double max_lean_turn = 0.2;  // radians
+  // The curvature that the lean fit takes the gradient of, from the normals: the mean curvature
+  // H at shell voxel i from the normals of the shell voxels in its ball (the first estimates),
+  // weighted by distance as the smoothing is. Their components along the tangent plane (e1, e2)
+  // fitted linearly against the position in it (u, v) give the shape operator, H = (∂(n·e1)/∂u +
+  // ∂(n·e2)/∂v) / 2 (> 0 where convex; exact on a sphere, where n·e1 = u/R). NaN where the ball
+  // leaves the voxel's face (a neighbour's normal beyond feature_face_deg of its own, other than
+  // the other side of a thin part: a cosine ≤ −0.5) or the fit is singular.
+  //
+  // The occupancy's own curvature (the moments' Hessian, FirstEstimate::curvature) is noisier:
+  // it comes from one voxel's moments at the chosen scale, this one from the normals of the ~60
+  // voxels of the ball. estimate.cpp puts this one in its place where it is defined. Measured in
+  // session 16 (`voxnorm eval`, standard placement): spheres 0.97° → 0.91°, tori 1.34° → 1.30°,
+  // ellipsoids 1.30° → 1.24°, capsules 1.44° → 1.39°, superellipsoids 1.67° → 1.57° (RA2
+  // excess 0.33 → 0.31), bowls 1.59° → 1.57°; every family alike on seeds 1–7. The meshes'
+  // RA2 excess 5.289 → 5.286 (the held-out ones 7.306 → 7.316, 6.236 → 6.238), flips the same.
+  // Without the face test (the normals' curvature also next to edges and across creases) the
+  // shared meshes measured about 5.41 and the held-out ones 7.50 and 6.40 (an early version).
+  double normals_curvature(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+                           RowCache* cache = nullptr) const;
+  double normals_curvature_walk(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i) const;
 
  private:
   double angular(double one_minus_cos) const;
@@ -194,6 +214,34 @@ class FeatureSmoothing {
   VOXNORM_SMOOTHING_AVX_TARGET Vec3 smooth_avx(const ShellRows& rows, const std::vector<Vec3>& normals,
                                                std::size_t i, double share, FaceSums* face,
                                                RowCache* cache) const;
+  static constexpr std::size_t terms_per_cell = 10;  // per cell of the ball: see terms_
+  // normals_curvature's sums over the face (see there) and H from them.
+  struct CurvatureSums {
+    double t[terms_per_cell] = {};  // Σ take·terms_ (v, v·d, v·dᵢdⱼ)
+    double m[3][4] = {};            // per component a of the normals: Σ (take·m_a)·(v, v·d)
+    bool leaves_face = false;
+    // Adds a neighbour whose normal o agrees with the voxel's by `agreement` (its cosine) and
+    // whose cell's terms are `terms` (take: o is on the face, a select and not a branch).
+    void add(const Vec3& o, double agreement, const double* terms, double cos_face) {
+      const bool on_face = agreement >= cos_face;
+      leaves_face |= !on_face & (agreement > -0.5);
+      const double take = on_face ? 1.0 : 0.0;
+      for (std::size_t k = 0; k < terms_per_cell; ++k) t[k] += take * terms[k];
+      for (int a = 0; a < 3; ++a) {
+        const double weighted = take * o[a];
+        for (int k = 0; k < 4; ++k) m[a][k] += weighted * terms[k];
+      }
+    }
+    double curvature(const Vec3& n) const;
+  };
+  template <bool Popcount>
+  [[gnu::always_inline]] inline double curvature_gathered(const ShellRows& rows,
+                                                          const std::vector<Vec3>& normals, std::size_t i,
+                                                          RowCache* cache) const;
+  double curvature_popcount(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+                            RowCache* cache) const;
+  VOXNORM_SMOOTHING_AVX_TARGET double curvature_avx(const ShellRows& rows, const std::vector<Vec3>& normals,
+                                                    std::size_t i, RowCache* cache) const;
   // The lean fit's sums over the neighbours that take part: Σ v·(1, d, d dᵀ), Σ v·h·(1, d), Σ v·h²
   // and Σ v² (v the cell's spatial weight, h the neighbour's curvature), and adding one
   // neighbour (the same operations in every way of smoothing: the same numbers).
@@ -225,7 +273,6 @@ class FeatureSmoothing {
   std::vector<std::uint64_t> row_mask_;  // by row offset: the 2·half + 1 bits of the row's run
   // Per cell of the ball, row by row (row_first_: a row offset's first cell, dx = −half), the
   // spatial weight v and what a face neighbour there adds to FaceSums: v, v·d, v·dᵢ·dⱼ.
-  static constexpr std::size_t terms_per_cell = 10;
   std::vector<std::size_t> row_first_;
   std::vector<double> terms_;          // and two zeros after the last cell (12 from any cell can be read)
   std::size_t centre_ = 0;             // the cell d = 0
@@ -270,6 +317,26 @@ inline void tangent_frame(const Vec3& n, Vec3& e1, Vec3& e2) {
   const Vec3 helper = std::abs(n[0]) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
   e1 = unit_sum_or(cross(helper, n), Vec3{0, 0, 1});
   e2 = cross(n, e1);
+}
+
+inline double determinant3(const std::array<std::array<double, 3>, 3>& g) {
+  return g[0][0] * (g[1][1] * g[2][2] - g[1][2] * g[2][1]) -
+         g[0][1] * (g[1][0] * g[2][2] - g[1][2] * g[2][0]) +
+         g[0][2] * (g[1][0] * g[2][1] - g[1][1] * g[2][0]);
+}
+
+// The slopes (coefficients of u and v) of the least-squares fit c0 + c1·u + c2·v to a value
+// whose sums against (1, u, v) are `rhs`, G the sums of (1, u, v)(1, u, v)ᵀ and det its
+// determinant; false when G is singular (the points on one line).
+inline bool fit_slopes(const std::array<std::array<double, 3>, 3>& g, const std::array<double, 3>& rhs,
+                       double det, double out[2]) {
+  if (!(std::abs(det) > 1e-9 * std::max(1.0, g[1][1] * g[2][2]))) return false;
+  for (int column = 1; column < 3; ++column) {
+    auto m = g;
+    for (int row = 0; row < 3; ++row) m[row][column] = rhs[row];
+    out[column - 1] = determinant3(m) / det;
+  }
+  return true;
 }
 
 // A voxel's normal refitted to its face's plane (or `smoothed` where the plane is not used).

@@ -175,7 +175,58 @@ VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& 
   return lean_off(smoothed, own, lean_sums, lean);
 }
 
+VOXNORM_SMOOTHING_AVX_TARGET double FeatureSmoothing::curvature_avx(const ShellRows& rows,
+                                                                    const std::vector<Vec3>& normals,
+                                                                    std::size_t i, RowCache* cache) const {
+  std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
+  const auto& p = rows.shell()[i];
+  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, true>(rows, p, index, cell, cache)
+                                        : gather_neighbours<false, true>(rows, p, index, cell, cache);
+  const Vec3& own = normals[i];
+  // CurvatureSums::add's operations, lane by lane: the terms in three vectors (the last two
+  // lanes of the third read past the cell and are dropped), (take·m_a)·(v, v·d) one vector each.
+  // Most voxels of mechanical models have an edge in the ball: they are told first, and cheaply.
+  static_assert(terms_per_cell == 10);
+  alignas(32) double agreements[gather_capacity + 16];
+  for (std::size_t e = 0; e < n; ++e) {
+    const Vec3& o = normals[index[e]];
+    const double agreement = own[0] * o[0] + own[1] * o[1] + own[2] * o[2];
+    if (agreement < cos_face_ && agreement > -0.5) return std::nan("");  // (CurvatureSums::leaves_face)
+    agreements[e] = agreement;
+  }
+  __m256d t0 = _mm256_setzero_pd(), t1 = t0, t2 = t0, m0 = t0, m1 = t0, m2 = t0;
+  const __m256d threshold = _mm256_set1_pd(cos_face_);
+  for (std::size_t e = 0; e < n; ++e) {
+    const Vec3& o = normals[index[e]];
+    const double agreement = agreements[e];
+    const double* terms = terms_.data() + std::size_t{cell[e]} * terms_per_cell;
+    const __m256d take = _mm256_cmp_pd(_mm256_set1_pd(agreement), threshold, _CMP_GE_OQ);
+    const __m256d first = _mm256_loadu_pd(terms);
+    t0 = _mm256_add_pd(t0, _mm256_and_pd(take, first));
+    t1 = _mm256_add_pd(t1, _mm256_and_pd(take, _mm256_loadu_pd(terms + 4)));
+    t2 = _mm256_add_pd(t2, _mm256_and_pd(take, _mm256_loadu_pd(terms + 8)));
+    m0 = _mm256_add_pd(m0, _mm256_mul_pd(_mm256_and_pd(take, _mm256_set1_pd(o[0])), first));
+    m1 = _mm256_add_pd(m1, _mm256_mul_pd(_mm256_and_pd(take, _mm256_set1_pd(o[1])), first));
+    m2 = _mm256_add_pd(m2, _mm256_mul_pd(_mm256_and_pd(take, _mm256_set1_pd(o[2])), first));
+  }
+  CurvatureSums sums;
+  alignas(32) double last[4];
+  _mm256_storeu_pd(sums.t, t0);
+  _mm256_storeu_pd(sums.t + 4, t1);
+  _mm256_store_pd(last, t2);
+  sums.t[8] = last[0], sums.t[9] = last[1];
+  _mm256_storeu_pd(sums.m[0], m0);
+  _mm256_storeu_pd(sums.m[1], m1);
+  _mm256_storeu_pd(sums.m[2], m2);
+  return sums.curvature(own);
+}
+
 #else
+
+double FeatureSmoothing::curvature_avx(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+                                       RowCache* cache) const {
+  return curvature_popcount(rows, normals, i, cache);
+}
 
 Vec3 FeatureSmoothing::smooth_avx(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
                                   double share, FaceSums* face, RowCache* cache) const {

@@ -289,6 +289,46 @@ TEST(Estimators, DefaultTakesPlanesOnLargeNearAxisCurves) {
   }
 }
 
+// Where a curved surface's normal passes close to an axis its digitization is terraces longer
+// than the moments reach (a sphere's pole is a plateau about √(2R) wide), and the normals band
+// with them. The quadric height field through the face's top voxels takes them over
+// (refit_near_axis_quadrics, plane_refit.hpp): spheres of radius 20 and 32, within 10° of an
+// axis, measured 3.34° and 3.53° before it (5.6° at the TS preset radius 1.7), 0.74° and 0.55°
+// with it (0.83° and 0.97°).
+TEST(Estimators, DefaultReadsTheTerracesNearAnAxis) {
+  for (const double R : {20.0, 32.0})
+    for (const double radius : {3.54, 1.7}) {
+      SCOPED_TRACE(R);
+      SCOPED_TRACE(radius);
+      const Vec3 c{R + 4.37, R + 3.81, R + 4.13};
+      const int n = static_cast<int>(2 * R) + 9;
+      const VoxelGrid grid =
+          digitize([&](const Vec3& p) { return std::hypot(p[0] - c[0], p[1] - c[1], p[2] - c[2]) - R; }, n, n,
+                   n, [](int, int, int) { return std::uint8_t{1}; });
+      const Surface surface(grid, ShellPolicy::shell26);
+      NormalOptions options;
+      options.radius = radius;
+      const std::vector<Vec3> normals = estimate_normals(surface, surface.shell(), options);
+      double near = 0, all = 0;
+      std::size_t near_count = 0;
+      for (std::size_t k = 0; k < normals.size(); ++k) {
+        const auto& p = surface.shell()[k];
+        const Vec3 d{p[0] + 0.5 - c[0], p[1] + 0.5 - c[1], p[2] + 0.5 - c[2]};
+        const double length = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        const Vec3 truth{d[0] / length, d[1] / length, d[2] / length};
+        const double error = angle_degrees(normals[k], truth);
+        all += error;
+        const double axis = std::max({std::abs(truth[0]), std::abs(truth[1]), std::abs(truth[2])});
+        if (axis >= std::cos(10 * M_PI / 180)) near += error, ++near_count;
+      }
+      ASSERT_GT(near_count, 200u);
+      std::printf("default, sphere R%.0f at r = %.2f: within 10° of an axis %.2f, all %.2f\n", R, radius,
+                  near / near_count, all / normals.size());
+      EXPECT_LE(near / near_count, 1.5);
+      EXPECT_LE(all / normals.size(), radius < 2 ? 1.5 : 1.0);
+    }
+}
+
 TEST(Estimators, DefaultOnPlatesAndCubes) {
   EXPECT_LE(stats_for(NormalMethod::best, "plate 24x24x1").max, 1e-6);  // the plate normal, exactly
   const ErrorStats faces = stats_for(NormalMethod::best, "cube 20 faces");

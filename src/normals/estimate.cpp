@@ -437,9 +437,12 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
                               : smoothed;
     }
   });
-  // Then the faces that are digital planes over a wide ball take their plane's normal
-  // (plane_refit.hpp).
-  detail::refit_to_digital_planes(rows, smoothed_shell, options.threads);
+  // Then the faces that are digital planes over a wide ball take their plane's normal, and near
+  // an axis, where the terraces are longer than the moments reach, the other voxels take the
+  // quadric height field's through their face (both plane_refit.hpp).
+  std::vector<char> on_planes;
+  detail::refit_to_digital_planes(rows, smoothed_shell, options.threads, &on_planes);
+  detail::refit_near_axis_quadrics(rows, smoothed_shell, options.radius, options.threads, &on_planes);
   if (whole_shell) return smoothed_shell;
   std::vector<Vec3> normals(voxels.size());
   for (std::size_t i = 0; i < voxels.size(); ++i) {

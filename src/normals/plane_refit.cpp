@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <optional>
 
 #include "common/parallel.hpp"
 #include "estimators.hpp"
@@ -368,9 +369,292 @@ bool plane_sample(const std::array<int, 3>& p) {
   return (p[0] + 2 * p[1] + 4 * p[2]) % plane_sample_spacing == 0;
 }
 
+// The axis nearest to a normal (k), its direction along it (±1) and the other two axes; its
+// index among the six directions.
+struct AxisFrame {
+  int k = 0, along = 1, a1 = 1, a2 = 2;
+  explicit AxisFrame(const Vec3& n) {
+    for (int a = 1; a < 3; ++a)
+      if (std::abs(n[a]) > std::abs(n[k])) k = a;
+    along = n[k] > 0 ? 1 : -1, a1 = (k + 1) % 3, a2 = (k + 2) % 3;
+  }
+  int direction() const { return 2 * k + (along > 0 ? 1 : 0); }
+  // The frame of direction(): axis d / 2, + for odd d.
+  static AxisFrame of_direction(int d) {
+    Vec3 n{0, 0, 0};
+    n[static_cast<std::size_t>(d / 2)] = d % 2 ? 1 : -1;
+    return AxisFrame(n);
+  }
+};
+
+// For one of the six directions, the shell voxels that have the outside straight above them
+// along it, by column (the cell along the other two axes a1, a2): where the surface faces that
+// way, one voxel a column. Each with its height (its coordinate along the axis) and normal, in
+// the column's order, so that a disc of columns is read in a few runs of memory.
+class TopColumns {
+ public:
+  struct Top {
+    Vec3 normal;
+    int height;
+  };
+  TopColumns(const ShellRows& rows, const std::vector<Vec3>& normals, const AxisFrame& f)
+      : n1_(extent(rows, f.a1)), n2_(extent(rows, f.a2)) {
+    const Surface& surface = rows.surface();
+    const auto& shell = rows.shell();
+    begin_.assign(static_cast<std::size_t>(n1_) * static_cast<std::size_t>(n2_) + 1, 0);
+    std::vector<std::uint32_t> column(shell.size(), 0);
+    constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
+    for (std::size_t j = 0; j < shell.size(); ++j) {
+      std::array<int, 3> above = shell[j];
+      above[f.k] += f.along;
+      column[j] = surface.outside_cell(above[0], above[1], above[2])
+                      ? static_cast<std::uint32_t>(index(shell[j][f.a1], shell[j][f.a2]))
+                      : none;
+      if (column[j] != none) ++begin_[column[j] + 1];
+    }
+    for (std::size_t c = 1; c < begin_.size(); ++c) begin_[c] += begin_[c - 1];
+    tops_.resize(begin_.back());
+    std::vector<std::uint32_t> next(begin_.begin(), begin_.end() - 1);
+    for (std::size_t j = 0; j < shell.size(); ++j)
+      if (column[j] != none) tops_[next[column[j]]++] = {normals[j], shell[j][f.k]};
+    first_.resize(begin_.size());
+    for (std::size_t c = 0; c < begin_.size(); ++c) first_[c] = tops_.data() + begin_[c];
+  }
+  // Row c2 of the columns: entry c1 points at the first top of column (c1, c2), entry c1 + 1
+  // past its last.
+  const Top* const* row(int c2) const { return first_.data() + index(0, c2); }
+  int n1() const { return n1_; }
+  int n2() const { return n2_; }
+
+ private:
+  static int extent(const ShellRows& rows, int axis) {
+    return axis == 0 ? rows.nx() : axis == 1 ? rows.ny() : rows.nz();
+  }
+  std::size_t index(int c1, int c2) const {
+    return static_cast<std::size_t>(c1) + static_cast<std::size_t>(n1_) * static_cast<std::size_t>(c2);
+  }
+  int n1_, n2_;
+  std::vector<std::uint32_t> begin_;
+  std::vector<Top> tops_;
+  std::vector<const Top*> first_;  // per column, then one past the last
+};
+
+// The unit normal of the quadric height field h = c0 + c1·u + c2·w + c3·u² + c4·uw + c5·w² at
+// the voxel (u = w = 0), u, w and h along the frame's a1, a2 and k·along.
+Vec3 field_normal(const AxisFrame& f, const double c[6]) {
+  Vec3 m{0, 0, 0};  // (−∂h/∂u, −∂h/∂w, 1)
+  m[f.a1] = -c[1], m[f.a2] = -c[2], m[f.k] = f.along;
+  return normalized_or_zero(m);
+}
+
+// The least-squares sums of a quadric height field h = c0 + c1·u + c2·w + c3·u² + c4·uw + c5·w²
+// over points (u, w, h): the moments Σ u^a w^b (a + b ≤ 4, in the order 1 u w u² uw w² u³ u²w
+// uw² w³ u⁴ u³w u²w² uw³ w⁴) and Σ h·u^a w^b (a + b ≤ 2), and the count.
+struct HeightSums {
+  std::array<double, 15> m{};
+  std::array<double, 6> h{};
+  long count = 0;
+  HeightSums& operator+=(const HeightSums& o) {
+    for (std::size_t k = 0; k < 15; ++k) m[k] += o.m[k];
+    for (std::size_t k = 0; k < 6; ++k) h[k] += o.h[k];
+    count += o.count;
+    return *this;
+  }
+  // The coefficients c0..c5; false when the fit is singular.
+  bool solve(double c[6]) const {
+    // Where u^a w^b is among the moments.
+    static constexpr int place[5][5] = {
+        {0, 2, 5, 9, 14}, {1, 4, 8, 13, -1}, {3, 7, 12, -1, -1}, {6, 11, -1, -1, -1}, {10, -1, -1, -1, -1}};
+    static constexpr int powers[6][2] = {{0, 0}, {1, 0}, {0, 1}, {2, 0}, {1, 1}, {0, 2}};
+    QuadricFit fit;
+    for (int r = 0; r < 6; ++r) {
+      for (int col = r; col < 6; ++col)
+        fit.a[r][col] =
+            m[static_cast<std::size_t>(place[powers[r][0] + powers[col][0]][powers[r][1] + powers[col][1]])];
+      fit.b[r] = h[static_cast<std::size_t>(r)];
+    }
+    return fit.solve(c);
+  }
+};
+
+// The columns of the two discs of refit_near_axis_quadrics, relative to the voxel: the inner
+// disc's (du² + dw² ≤ R₀²) and the ring's beyond it (up to R₁², on a checkerboard: du + dw
+// even), each column's moments, and the sums of those over each set. A face that has one
+// voxel in every column (most do) has the set's moments; a column without one is taken off,
+// a column with two is added again, so that the moments cost nothing per voxel.
+struct DiscColumns {
+  static constexpr int span = static_cast<int>(near_axis_radii[1]);
+  static constexpr int side = 2 * span + 1;
+  std::array<std::array<double, 15>, side * side> moments{};  // by (du + span) + side·(dw + span)
+  HeightSums inner, ring;                                     // the moments and counts only
+  std::vector<std::array<int, 2>> offsets[2];                 // each set's (du, dw), dw outer
+  static int set_of(int du, int dw) {                         // 0 inner, 1 ring, −1 neither
+    const int d2 = du * du + dw * dw;
+    if (d2 <= near_axis_radii[0] * near_axis_radii[0]) return 0;
+    return d2 <= near_axis_radii[1] * near_axis_radii[1] && (du + dw) % 2 == 0 ? 1 : -1;
+  }
+  static std::size_t at(int du, int dw) { return static_cast<std::size_t>(du + span + side * (dw + span)); }
+  DiscColumns() {
+    for (int dw = -span; dw <= span; ++dw)
+      for (int du = -span; du <= span; ++du) {
+        const double u = du, w = dw, uu = u * u, ww = w * w;
+        auto& c = moments[at(du, dw)];
+        c = {1,      u,      w,       uu,         u * w,   ww,         uu * u, uu * w,
+             u * ww, ww * w, uu * uu, uu * u * w, uu * ww, u * ww * w, ww * ww};
+        const int set = set_of(du, dw);
+        if (set < 0) continue;
+        offsets[set].push_back({du, dw});
+        HeightSums& sums = set == 0 ? inner : ring;
+        for (std::size_t k = 0; k < 15; ++k) sums.m[k] += c[k];
+        ++sums.count;
+      }
+  }
+};
+
+const DiscColumns& disc_columns() {
+  static const DiscColumns columns;
+  return columns;
+}
+
+// Whether every point (u, w, h) is within `tolerance` of the field c.
+bool within(const std::vector<std::array<double, 3>>& points, const double c[6], double tolerance) {
+  constexpr std::size_t block = 16;  // points tested between exits
+  for (std::size_t b = 0; b < points.size(); b += block) {
+    double worst = 0;
+    for (std::size_t e = b; e < std::min(points.size(), b + block); ++e) {
+      const double u = points[e][0], w = points[e][1];
+      worst = std::max(worst, std::abs(points[e][2] - (c[0] + c[1] * u + c[2] * w + c[3] * u * u +
+                                                       c[4] * u * w + c[5] * w * w)));
+    }
+    if (!(worst <= tolerance)) return false;
+  }
+  return true;
+}
+
+// The normal of the quadric height field through the face of shell voxel i
+// (refit_near_axis_quadrics) on the largest disc that passes; false where none does. `inner`
+// and `ring` are scratch: the face's points (u, w, h) in the inner disc's columns and the ring's.
+bool near_axis_normal(const ShellRows& rows, const TopColumns& tops, const std::vector<Vec3>& normals,
+                      std::size_t i, double cos_face, std::vector<std::array<double, 3>>& inner,
+                      std::vector<std::array<double, 3>>& ring, Vec3& normal) {
+  static_assert(std::size(near_axis_radii) == 2);
+  const DiscColumns& discs = disc_columns();
+  const Vec3& n = normals[i];
+  const AxisFrame f(n);
+  const auto& p = rows.shell()[i];
+  // The face: in each column, the top voxels whose normals are within feature_face_deg of n
+  // and that lie within `reach` of n's tangent plane along the axis (over the disc the face's
+  // normals, within feature_face_deg, keep its heights closer than that).
+  const double reach = 1 + near_axis_radii[1] * std::tan(feature_face_deg * M_PI / 180) / 2;
+  const double slope1 = -n[f.a1] / n[f.k], slope2 = -n[f.a2] / n[f.k];  // n's tangent plane, along k
+  const int c1 = p[f.a1], c2 = p[f.a2], ck = p[f.k];
+  int level = std::numeric_limits<int>::min();
+  bool varies[2] = {false, false};
+  // The sums of one set's columns: its moments less those of the columns without a face voxel,
+  // plus those of the columns with more than one.
+  auto walk = [&](int set, std::vector<std::array<double, 3>>& points) {
+    HeightSums sums = set == 0 ? discs.inner : discs.ring;
+    points.clear();
+    double h1 = 0, hu = 0, hw = 0, huu = 0, huw = 0, hww = 0;
+    auto adjust = [&](int du, int dw, double times) {  // times × the column's moments
+      const auto& c = discs.moments[DiscColumns::at(du, dw)];
+      for (std::size_t k = 0; k < 15; ++k) sums.m[k] += times * c[k];
+      sums.count += static_cast<long>(times);
+    };
+    int row_dw = std::numeric_limits<int>::min();
+    const TopColumns::Top* const* row = nullptr;
+    for (const auto& [du, dw] : discs.offsets[set]) {
+      if (dw != row_dw) row_dw = dw, row = c2 + dw >= 0 && c2 + dw < tops.n2() ? tops.row(c2 + dw) : nullptr;
+      if (!row || c1 + du < 0 || c1 + du >= tops.n1()) {
+        adjust(du, dw, -1);
+        continue;
+      }
+      const double plane = slope1 * du + slope2 * dw;
+      int found = 0;
+      for (const TopColumns::Top* t = row[c1 + du]; t != row[c1 + du + 1]; ++t) {
+        const int dk = t->height - ck;
+        if (std::abs(dk - plane) > reach || dot(t->normal, n) < cos_face) continue;
+        const double u = du, w = dw, z = f.along * dk;
+        points.push_back({u, w, z});
+        h1 += z, hu += z * u, hw += z * w, huu += z * u * u, huw += z * u * w, hww += z * w * w;
+        if (level == std::numeric_limits<int>::min()) level = dk;
+        varies[set] |= dk != level;
+        ++found;
+      }
+      if (found != 1) adjust(du, dw, found - 1);
+    }
+    sums.h = {h1, hu, hw, huu, huw, hww};
+    return sums;
+  };
+  // The inner disc, then, if it passes, the ring. A disc whose heights are all the same says
+  // nothing that the plane refit does not.
+  HeightSums sums = walk(0, inner);
+  bool found = false;
+  for (std::size_t k = 0; k < 2; ++k) {
+    // The ring's columns are half of those of its area, so a filled disc has fewer than π R².
+    const double columns = k == 0 ? double(discs.inner.count) : double(discs.inner.count + discs.ring.count);
+    if (k == 1) sums += walk(1, ring);
+    double c[6];
+    if (!(k == 0 ? varies[0] : varies[0] || varies[1]) || sums.count < plane_min_fill * columns ||
+        !sums.solve(c))
+      break;
+    if (!within(inner, c, 0.5 + near_axis_tolerance) ||
+        (k == 1 && !within(ring, c, 0.5 + near_axis_tolerance)))
+      break;
+    normal = field_normal(f, c);
+    found = true;
+  }
+  return found;
+}
+
 }  // namespace
 
-void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, unsigned threads) {
+void refit_near_axis_quadrics(const ShellRows& rows, std::vector<Vec3>& normals, double radius,
+                              unsigned threads, const std::vector<char>* skip) {
+  const double band = std::max(std::atan(1 / radius), std::atan(1 / smoothing_radius));
+  const double cos_band = std::cos(band), cos_face = std::cos(feature_face_deg * M_PI / 180);
+  const double cos_change = std::cos(plane_max_change_deg * M_PI / 180);
+  const auto& shell = rows.shell();
+  // The voxels in the band, in shell order (a normal exactly along an axis is left as it is),
+  // and the columns of their directions, on all threads.
+  std::vector<std::size_t> voxels;
+  std::array<bool, 6> needed{};
+  for (std::size_t i = 0; i < shell.size(); ++i) {
+    const Vec3& n = normals[i];
+    const double axis = std::max({std::abs(n[0]), std::abs(n[1]), std::abs(n[2])});
+    if (!(axis >= cos_band && axis < 1) || (skip && (*skip)[i])) continue;
+    voxels.push_back(i);
+    needed[static_cast<std::size_t>(AxisFrame(n).direction())] = true;
+  }
+  std::vector<int> directions;
+  for (int d = 0; d < 6; ++d)
+    if (needed[static_cast<std::size_t>(d)]) directions.push_back(d);
+  std::array<std::optional<TopColumns>, 6> tops;
+  parallel_for(directions.size(), threads, 1, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t d = begin; d < end; ++d)
+      tops[static_cast<std::size_t>(directions[d])].emplace(rows, normals,
+                                                            AxisFrame::of_direction(directions[d]));
+  });
+  std::vector<Vec3> refitted(normals.size());
+  std::vector<char> changed(normals.size(), 0);
+  parallel_for(voxels.size(), threads, 16, [&](std::size_t begin, std::size_t end) {
+    std::vector<std::array<double, 3>> inner, ring;
+    for (std::size_t v = begin; v < end; ++v) {
+      const std::size_t i = voxels[v];
+      const TopColumns& columns = *tops[static_cast<std::size_t>(AxisFrame(normals[i]).direction())];
+      Vec3 q;
+      if (near_axis_normal(rows, columns, normals, i, cos_face, inner, ring, q) &&
+          dot(q, normals[i]) >= cos_change)
+        refitted[i] = q, changed[i] = 1;
+    }
+  });
+  // Written only now: every fit above read the normals as they came.
+  for (std::size_t i = 0; i < normals.size(); ++i)
+    if (changed[i]) normals[i] = refitted[i];
+}
+
+void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, unsigned threads,
+                             std::vector<char>* taken) {
   const auto& shell = rows.shell();
   const double cos_face = std::cos(feature_face_deg * M_PI / 180);
   const double cos_change = std::cos(plane_max_change_deg * M_PI / 180);
@@ -406,8 +690,10 @@ void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, 
     });
   }
   // Written only now: everything above reads the normals as they came.
+  if (taken) taken->assign(shell.size(), 0);
   for (std::size_t j = 0; j < shell.size(); ++j) {
     if (best[j].ball == 0) continue;
+    if (taken) (*taken)[j] = 1;
     const Vec3& v = planes[best[j].sample];
     normals[j] = dot(v, normals[j]) > 0 ? v : Vec3{-v[0], -v[1], -v[2]};
   }

@@ -88,6 +88,43 @@ inline constexpr double plane_closer_factor = 0.5;
 
 // `normals`: every shell voxel's (in rows.shell()'s order), replaced by the digital planes'
 // where a face passes; the same whatever `threads` is.
-void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, unsigned threads);
+// With `taken`, which voxels took a plane (1) or not (0).
+void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, unsigned threads,
+                             std::vector<char>* taken = nullptr);
+
+// Near an axis a curved surface is digitized as terraces too, and where they are longer than
+// the moments reach (a normal within atan(1/r) of the axis, r the radius; within
+// atan(1/smoothing_radius) at any r, since the smoothing ball does not see past them either) the
+// normals band with them: a sphere's pole is a plateau about √(2R) wide, which every estimator
+// reads as the axis. Until session 16 `default` was 3.3–3.5° off within 10° of an axis on
+// spheres of radius 20 and 32 (5.6° at r = 1.7), against 0.8–0.9° over all their voxels. There
+// the surface is a height field over the other two axes, and the voxels that have the outside
+// straight above them along the axis are its digitization, one per column: their heights are
+// the surface's less a fraction of a cell. A quadric height fitted to them by least squares over
+// a disc of columns spans several terraces; where it reproduces every height to within 0.5 +
+// near_axis_tolerance cells (the voxels are its digitization, up to the tolerance), its normal
+// at the voxel replaces the voxel's. The disc is near_axis_radii[0], then, where that passes,
+// near_axis_radii[1] (its ring beyond the first disc on a checkerboard of columns: a quarter
+// less work for the same normals, measured); the largest that passes is used. In each column
+// the face is the top voxels within feature_face_deg of the voxel's normal and near its tangent
+// plane; it must fill plane_min_fill of the disc's columns, and the normal may turn by at most
+// plane_max_change_deg. A disc whose heights are all the same is left alone (the plane refit's
+// case), and so are a normal exactly along the axis and the voxels that took a digital plane.
+//
+// Measured in session 16 (`voxnorm eval`, standard placement): spheres 0.91° → 0.78°, tori 1.30°
+// → 1.26°, ellipsoids 1.24° → 1.17°, capsules 1.39° → 1.37°, superellipsoids 1.57° → 1.55° (RA2
+// excess 0.310 → 0.306), bowls 1.57° → 1.50°, alike on seeds 1–3; the spheres above 0.74° and
+// 0.55° (0.83° and 0.97° at r = 1.7); the meshes' RA2 excess 5.286 → 5.264 (held-out 7.316 →
+// 7.326, 6.238 → 6.215), no flip more. Wider bands hurt: within 30° of an axis at r = 3.54
+// (past where the moments see whole terraces) tori measured 1.40°, superellipsoids 1.71°.
+// Fitting around one voxel in 2, 4 or 8 and giving the fit's normal at their own place to the
+// voxels around it was cheaper but lost most of the gain on tori and superellipsoids (tori 1.29–
+// 1.31°): a voxel whose own disc fails should keep its normal.
+inline constexpr double near_axis_radii[] = {6, 9};
+inline constexpr double near_axis_tolerance = 0.25;
+
+// `skip`, if given: the voxels to leave alone (those that took a digital plane).
+void refit_near_axis_quadrics(const ShellRows& rows, std::vector<Vec3>& normals, double radius,
+                              unsigned threads, const std::vector<char>* skip = nullptr);
 
 }  // namespace voxnorm::detail

@@ -68,6 +68,7 @@ class ShellRows {
   int nx() const { return surface_.nx(); }
   int ny() const { return surface_.ny(); }
   int nz() const { return surface_.nz(); }
+  const Surface& surface() const { return surface_; }
 
  private:
   const Surface& surface_;

@@ -423,6 +423,7 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   });
   // Every shell voxel is smoothed (the plane refit below reads its neighbours' smoothed normals).
   std::vector<Vec3> smoothed_shell(shell.size());
+  std::vector<char> near_edge(shell.size(), 0);  // a sharp edge in the smoothing ball
   detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::FaceSums face;
     detail::FeatureSmoothing::RowCache cache;  // the voxels of a chunk in shell order: row by row
@@ -435,14 +436,21 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
       smoothed_shell[k] = smoothing.near_edge(face) && !estimates[k].finest
                               ? detail::refit_to_face(face, smoothed)
                               : smoothed;
+      near_edge[k] = smoothing.near_edge(face);
     }
   });
   // Then the faces that are digital planes over a wide ball take their plane's normal, and near
   // an axis, where the terraces are longer than the moments reach, the other voxels take the
-  // quadric height field's through their face (both plane_refit.hpp).
-  std::vector<char> on_planes;
-  detail::refit_to_digital_planes(rows, smoothed_shell, options.threads, &on_planes);
-  detail::refit_near_axis_quadrics(rows, smoothed_shell, options.radius, options.threads, &on_planes);
+  // quadric height field's through their face (both plane_refit.hpp), but for those next to a
+  // sharp edge: the edge refit's, whose face ends within the smoothing ball, so that a disc
+  // of 6 crosses the edge. Leaving them out cost nothing measurable (the shapes within 0.02°,
+  // the meshes' RA2 excess 5.264 → 5.275, held-out 7.326 → 7.317, 6.215 the same) and took the
+  // refit's time on ta_omcv from 3.5 to 0.7 ms on two threads (most of its voxels in the band
+  // are next to edges, and their discs failed).
+  std::vector<char> left_alone;
+  detail::refit_to_digital_planes(rows, smoothed_shell, options.threads, &left_alone);
+  for (std::size_t k = 0; k < shell.size(); ++k) left_alone[k] |= near_edge[k];
+  detail::refit_near_axis_quadrics(rows, smoothed_shell, options.radius, options.threads, &left_alone);
   if (whole_shell) return smoothed_shell;
   std::vector<Vec3> normals(voxels.size());
   for (std::size_t i = 0; i < voxels.size(); ++i) {

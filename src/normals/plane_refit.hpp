@@ -109,21 +109,23 @@ void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, 
 // the face is the top voxels within feature_face_deg of the voxel's normal and near its tangent
 // plane; it must fill plane_min_fill of the disc's columns, and the normal may turn by at most
 // plane_max_change_deg. A disc whose heights are all the same is left alone (the plane refit's
-// case), and so are a normal exactly along the axis and the voxels that took a digital plane.
+// case), and so are a normal exactly along the axis and the voxels that estimate.cpp skips.
 //
 // Measured in session 16 (`voxnorm eval`, standard placement): spheres 0.91° → 0.78°, tori 1.30°
 // → 1.26°, ellipsoids 1.24° → 1.17°, capsules 1.39° → 1.37°, superellipsoids 1.57° → 1.55° (RA2
 // excess 0.310 → 0.306), bowls 1.57° → 1.50°, alike on seeds 1–3; the spheres above 0.74° and
 // 0.55° (0.83° and 0.97° at r = 1.7); the meshes' RA2 excess 5.286 → 5.264 (held-out 7.316 →
-// 7.326, 6.238 → 6.215), no flip more. Wider bands hurt: within 30° of an axis at r = 3.54
-// (past where the moments see whole terraces) tori measured 1.40°, superellipsoids 1.71°.
-// Fitting around one voxel in 2, 4 or 8 and giving the fit's normal at their own place to the
-// voxels around it was cheaper but lost most of the gain on tori and superellipsoids (tori 1.29–
+// 7.326, 6.238 → 6.215), no flip more; with the voxels next to sharp edges left out (estimate.cpp)
+// the shapes within 0.02° (superellipsoids 0.302), the meshes 5.275, 7.317 and 6.215. Wider bands hurt:
+// within 30° of an axis at r = 3.54 (past where the moments see whole terraces) tori measured 1.40°,
+// superellipsoids 1.71°. Fitting around one voxel in 2, 4 or 8 and giving the fit's normal at their own place
+// to the voxels around it was cheaper but lost most of the gain on tori and superellipsoids (tori 1.29–
 // 1.31°): a voxel whose own disc fails should keep its normal.
 inline constexpr double near_axis_radii[] = {6, 9};
 inline constexpr double near_axis_tolerance = 0.25;
 
-// `skip`, if given: the voxels to leave alone (those that took a digital plane).
+// `skip`, if given: the voxels to leave alone (estimate.cpp: those that took a digital plane,
+// and those next to a sharp edge).
 void refit_near_axis_quadrics(const ShellRows& rows, std::vector<Vec3>& normals, double radius,
                               unsigned threads, const std::vector<char>* skip = nullptr);
 

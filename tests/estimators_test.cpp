@@ -107,7 +107,7 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
     SCOPED_TRACE(family);
     EXPECT_EQ(r.raw.flips, 0u);
     if (family == "cube-edge") continue;  // sharp edges have no target (reported apart)
-    // Superellipsoids miss the 0.3° on RA2 (0.31, README; 0.33 until session 16): their
+    // Superellipsoids miss the 0.3° on RA2 (0.302, README; 0.33 until session 16): their
     // curvature changes fast along the surface, and there the lean taken off (σ² times the
     // gradient of the mean curvature) is a first-order estimate. Guarded near their level.
     const double allowed = family == "superellipsoid" ? 0.35 : 0.3;
@@ -122,7 +122,8 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
   EXPECT_LE(by_family["superellipsoid"].raw.mean, 1.9);
   // Since session 16 the lean fit takes the curvature from the normals where it can
   // (FeatureSmoothing::normals_curvature): spheres 0.97° → 0.91°, ellipsoids 1.30° → 1.24°,
-  // superellipsoids 1.67° → 1.57°. Guarded between the two.
+  // superellipsoids 1.67° → 1.57°; then the near-axis refit (plane_refit.hpp): 0.78°, 1.16°,
+  // 1.54°. Guarded between the first two.
   EXPECT_LE(by_family["sphere"].raw.mean, 0.94);
   EXPECT_LE(by_family["ellipsoid"].raw.mean, 1.27);
   EXPECT_LE(by_family["superellipsoid"].raw.mean, 1.62);

@@ -444,9 +444,9 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   // quadric height field's through their face (both plane_refit.hpp), but for those next to a
   // sharp edge: the edge refit's, whose face ends within the smoothing ball, so that a disc
   // of 6 crosses the edge. Leaving them out cost nothing measurable (the shapes within 0.02°,
-  // the meshes' RA2 excess 5.264 → 5.275, held-out 7.326 → 7.317, 6.215 the same) and took the
-  // refit's time on ta_omcv from 3.5 to 0.7 ms on two threads (most of its voxels in the band
-  // are next to edges, and their discs failed).
+  // the meshes' RA2 excess 5.264 → 5.275, held-out 7.326 → 7.317, 6.215 the same) and took what
+  // the refit adds on ta_omcv from 3.5 to 0.7 ms on two threads (in-process, against the library
+  // without it; most of its voxels in the band are next to edges, and their discs failed).
   std::vector<char> left_alone;
   detail::refit_to_digital_planes(rows, smoothed_shell, options.threads, &left_alone);
   for (std::size_t k = 0; k < shell.size(); ++k) left_alone[k] |= near_edge[k];

@@ -306,6 +306,7 @@ double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::si
     return count > 0 && plane_sq < plane_closer_factor * plane_closer_factor * own_sq;
   };
   double error_at_check = 0;
+  bool closer_at_check = false;
   double found = 0;
   const auto& balls = ball_rows();
   for (std::size_t k = 0; k < radius_count; ++k) {
@@ -350,6 +351,14 @@ double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::si
     if (plane_refit_radii[k] == plane_flat_check_radius) {
       error_at_check = flat_error(candidate, plane_refit_radii[k]);
       if (!(error_at_check <= plane_flat_exit_deg * M_PI / 180)) return 0;
+      // Curved beyond plane_max_error_deg here, the face can take a plane only by being nearer
+      // the quadric than its voxels' normals are (plane_closer), and a larger ball's plane is
+      // further from it (the curvature's error grows with the radius; the voxels' own normals
+      // stay as they are): turned down here unless it already is nearer here.
+      if (error_at_check > plane_max_error_deg * M_PI / 180) {
+        if (!plane_closer(candidate, plane_refit_radii[k])) return 0;
+        closer_at_check = true;
+      }
     }
     plane = candidate;
     found = plane_refit_radii[k];
@@ -357,7 +366,8 @@ double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::si
   if (found > 0 && !slab_bounds_curvature(found)) {
     const double error = found == plane_flat_check_radius ? error_at_check : flat_error(plane, found);
     if (!(error <= plane_max_error_deg * M_PI / 180)) {
-      if (!plane_closer(plane, found)) return 0;  // (`quadric` is the fit at `found`)
+      const bool closer = found == plane_flat_check_radius ? closer_at_check : plane_closer(plane, found);
+      if (!closer) return 0;  // (`quadric` is the fit at `found`)
     }
   }
   return found;

@@ -56,7 +56,14 @@ inline constexpr std::size_t plane_first_used = 1;
 //    most samples of planes within a few degrees of an axis (top tilted 1°: 0.56° mean, voxels
 //    12.8° off; 0.40° and 1.25° since; slabs 0.18° → 0.11°). The 10⁶-voxel sphere costs about
 //    30 % more since (in-process, 1.85–1.97 s → 2.41–2.50 s): its samples, which pass the early
-//    test, grow their balls further before the slab or the last test turns them down.
+//    test, grow their balls further before the slab or the last test turns them down. Since
+//    session 17 a face curved beyond plane_max_error_deg at plane_flat_check_radius must pass
+//    the test below (plane_closer_factor) there already, or it is turned down without the larger
+//    balls: their planes lie further from the quadric (its error grows with the radius) while
+//    the voxels' normals stay as they are. The 10⁶-voxel sphere's plane refit 1.69 → 1.19 s
+//    (in-process, 2 threads; the whole 3.3–3.8 → 2.9 s in three interleaved pairs); the shapes
+//    and meshes the same within 0.002° but slabs 0.107° → 0.105° (shared meshes' RA2 excess
+//    5.275 → 5.277, held-out 7.317 and 6.215 → 6.216, flips the same).
 //  * or, where it is not that flat, the plane is nearer the surface than the voxels' normals
 //    are: over the face's voxels within R/2 that would take it, the RMS angle between the
 //    plane and the quadric's normals is at most plane_closer_factor times that between their

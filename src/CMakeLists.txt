@@ -6,6 +6,7 @@ add_library(voxnorm STATIC
   io/files.cpp
   io/model_file.cpp
   common/cpu.cpp
+  common/memory.cpp
   palette/normal_table.cpp
   palette/normal_entries.hpp
   palette/cell_index.hpp

@@ -136,7 +136,7 @@ TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
         for (const Extensions extensions : {Extensions::avx, Extensions::popcount, Extensions::none}) {
           detail::FeatureSmoothing smoothing(radius, detail::feature_angle_deg, extensions);
           const detail::FeatureSmoothing plain(radius, detail::feature_angle_deg, extensions);
-          if (leans) smoothing.correct_leans(&estimates);
+          if (leans) smoothing.correct_leans(estimates);
           // The voxels in shell order with one RowCache, as estimate.cpp smooths them: the
           // windows shifted along each row (over the voxels of share 0 too, which skip the
           // gathering) give the same bytes as gathered afresh.
@@ -288,9 +288,9 @@ TEST(FeatureSmoothing, TakesOffTheLeanAlongTheCurvatureGradient) {
   }
   detail::FeatureSmoothing with_slope(4.0, detail::feature_angle_deg),
       with_noise(4.0, detail::feature_angle_deg), without(4.0, detail::feature_angle_deg);
-  with_slope.correct_leans(&slope);
-  with_noise.correct_leans(&noisy);
-  without.correct_leans(&none);
+  with_slope.correct_leans(slope);
+  with_noise.correct_leans(noisy);
+  without.correct_leans(none);
   const detail::FeatureSmoothing plain(4.0, detail::feature_angle_deg);
   const double expected = std::atan(0.02) * 180 / M_PI;
   double noise_turn = 0;

@@ -12,6 +12,7 @@
 #include <memory>
 #include <new>
 #include <type_traits>
+#include <vector>
 
 #if defined(__linux__)
 #include <sys/mman.h>
@@ -30,6 +31,17 @@ inline void advise_huge_pages([[maybe_unused]] const void* p, [[maybe_unused]] s
   const std::uintptr_t end = (first + bytes) & ~(huge_page_bytes - 1);
   if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
 #endif
+}
+
+// A std::vector of `count` value-initialised elements whose memory is advised for huge pages
+// before anything touches it (for arrays handed to the caller, which are std::vectors).
+template <typename T>
+std::vector<T> advised_vector(std::size_t count) {
+  std::vector<T> v;
+  v.reserve(count);
+  advise_huge_pages(v.data(), count * sizeof(T));
+  v.resize(count);
+  return v;
 }
 
 struct FreeDeleter {
@@ -57,5 +69,59 @@ LargeArray<T> allocate_large(std::size_t count) {
   if (!p) throw std::bad_alloc();
   return LargeArray<T>(static_cast<T*>(p));
 }
+
+// Blocks of huge_block_threshold bytes and more for HugeVector (below): whole 2 MiB pages
+// advised for transparent huge pages and, on Linux, mapped by the library itself rather than
+// taken from malloc. A call of `default` on a Kirov-size model allocates a few MB of per-voxel
+// arrays and frees them at its end; glibc returns the top of its heap to the system when that
+// much is free (and maps blocks above its threshold anew each time), so every call touched
+// fresh 4 KiB pages again: about 380 page faults a call on ta_omcv in-process, at 12–15 µs
+// each on the project's virtual machine (session 17: 4 MiB of fresh 4 KiB pages took 15.6 ms
+// to touch, of huge pages 0.23 ms), and 37,000–58,000 on the 10⁶-voxel sphere. A freed block is
+// kept for the next call (a block at least as large and at most twice as large serves), up to
+// huge_block_cache_bytes in all; beyond that it goes back to the system. In builds with
+// AddressSanitizer the blocks come from operator new, so that it still sees every array.
+inline constexpr std::size_t huge_block_threshold = std::size_t{256} << 10;
+inline constexpr std::size_t huge_block_cache_bytes = std::size_t{64} << 20;
+void* allocate_huge_block(std::size_t bytes);  // throws std::bad_alloc
+void free_huge_block(void* p, std::size_t bytes) noexcept;
+// The bytes kept for reuse now, and whether the blocks are mapped here at all (not with
+// AddressSanitizer, nor off Linux); for tests.
+std::size_t cached_huge_block_bytes();
+bool huge_blocks_mapped();
+// Gives the cached blocks back to the system.
+void release_huge_block_cache() noexcept;
+
+// A std::allocator for per-voxel and per-cell arrays: blocks from huge_block_threshold bytes on
+// from allocate_huge_block, smaller ones from operator new.
+template <typename T>
+struct HugePageAllocator {
+  using value_type = T;
+  static_assert(alignof(T) <= __STDCPP_DEFAULT_NEW_ALIGNMENT__);
+  HugePageAllocator() noexcept = default;
+  template <typename U>
+  HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) {
+    if (n > SIZE_MAX / sizeof(T)) throw std::bad_array_new_length();
+    const std::size_t bytes = n * sizeof(T);
+    return static_cast<T*>(bytes >= huge_block_threshold ? allocate_huge_block(bytes)
+                                                         : ::operator new(bytes));
+  }
+  void deallocate(T* p, std::size_t n) noexcept {
+    const std::size_t bytes = n * sizeof(T);
+    if (bytes >= huge_block_threshold) {
+      free_huge_block(p, bytes);
+    } else {
+      ::operator delete(p);
+    }
+  }
+  template <typename U>
+  bool operator==(const HugePageAllocator<U>&) const noexcept {
+    return true;
+  }
+};
+
+template <typename T>
+using HugeVector = std::vector<T, HugePageAllocator<T>>;
 
 }  // namespace voxnorm::detail

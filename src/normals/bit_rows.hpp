@@ -10,6 +10,8 @@
 #include <cstring>
 #include <vector>
 
+#include "common/memory.hpp"
+
 namespace voxnorm::detail {
 
 class BitRows {
@@ -60,8 +62,8 @@ class BitRows {
   }
 
   std::size_t words_ = 0;
-  std::size_t row_bytes_ = 0;        // 8·words_ and one more word, for windows near the end
-  std::vector<std::uint8_t> bytes_;  // per row: its bits, little-endian, from cell −padding
+  std::size_t row_bytes_ = 0;       // 8·words_ and one more word, for windows near the end
+  HugeVector<std::uint8_t> bytes_;  // per row: its bits, little-endian, from cell −padding
 };
 
 }  // namespace voxnorm::detail

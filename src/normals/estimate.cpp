@@ -5,6 +5,7 @@
 #include <atomic>
 #include <bit>
 #include <cmath>
+#include <type_traits>
 
 #include "common/memory.hpp"
 #include "estimators.hpp"
@@ -365,10 +366,17 @@ void Estimator::estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* n
 
 namespace {
 
-std::vector<Vec3> estimate_each(const Surface& surface, std::span<const std::array<int, 3>> voxels,
-                                const NormalOptions& options,
-                                std::vector<detail::FirstEstimate>* estimates = nullptr) {
-  std::vector<Vec3> normals(voxels.size());
+// Normals: std::vector<Vec3> for the caller, HugeVector<Vec3> inside `default`.
+template <typename Normals = std::vector<Vec3>>
+Normals estimate_each(const Surface& surface, std::span<const std::array<int, 3>> voxels,
+                      const NormalOptions& options,
+                      detail::HugeVector<detail::FirstEstimate>* estimates = nullptr) {
+  Normals normals;
+  if constexpr (std::is_same_v<Normals, std::vector<Vec3>>) {
+    normals = detail::advised_vector<Vec3>(voxels.size());
+  } else {
+    normals.resize(voxels.size());
+  }
   if (estimates) estimates->assign(voxels.size(), detail::FirstEstimate{});
   const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(surface, options, voxels);
   estimator->estimate_all(voxels, normals.data(), estimates ? estimates->data() : nullptr, options.threads);
@@ -401,8 +409,9 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
         all.push_back(voxels[i]);
       }
   }
-  std::vector<detail::FirstEstimate> estimates;
-  const std::vector<Vec3> first = estimate_each(
+  // The per-voxel arrays in huge blocks (common/memory.hpp), but the one returned.
+  detail::HugeVector<detail::FirstEstimate> estimates;
+  const detail::HugeVector<Vec3> first = estimate_each<detail::HugeVector<Vec3>>(
       surface, whole_shell ? std::span<const std::array<int, 3>>(shell) : all, options, &estimates);
   // The smoothing ball is the same whatever the radius: the largest scale already averages over
   // r, and the smoothing only has to even out the voxel noise between neighbours.
@@ -410,7 +419,7 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   // Each shell voxel's normal is smoothed and its lean toward the curvature's gradient taken off
   // (FeatureSmoothing::correct_leans); then the voxels next to an edge are refitted to the plane
   // of their own face.
-  smoothing.correct_leans(&estimates);
+  smoothing.correct_leans(estimates);
   // The curvature whose gradient is fitted: the normals' where the ball is one face (see
   // FeatureSmoothing::normals_curvature). Only the voxels whose lean is taken off or used.
   detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
@@ -422,8 +431,8 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
     }
   });
   // Every shell voxel is smoothed (the plane refit below reads its neighbours' smoothed normals).
-  std::vector<Vec3> smoothed_shell(shell.size());
-  std::vector<char> near_edge(shell.size(), 0);  // a sharp edge in the smoothing ball
+  std::vector<Vec3> smoothed_shell = detail::advised_vector<Vec3>(shell.size());  // returned if whole_shell
+  detail::HugeVector<char> near_edge(shell.size(), 0);  // a sharp edge in the smoothing ball
   detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::FaceSums face;
     detail::FeatureSmoothing::RowCache cache;  // the voxels of a chunk in shell order: row by row
@@ -447,12 +456,12 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   // the meshes' RA2 excess 5.264 → 5.275, held-out 7.326 → 7.317, 6.215 the same) and took what
   // the refit adds on ta_omcv from 3.5 to 0.7 ms on two threads (in-process, against the library
   // without it; most of its voxels in the band are next to edges, and their discs failed).
-  std::vector<char> left_alone;
+  detail::HugeVector<char> left_alone;
   detail::refit_to_digital_planes(rows, smoothed_shell, options.threads, &left_alone);
   for (std::size_t k = 0; k < shell.size(); ++k) left_alone[k] |= near_edge[k];
   detail::refit_near_axis_quadrics(rows, smoothed_shell, options.radius, options.threads, &left_alone);
   if (whole_shell) return smoothed_shell;
-  std::vector<Vec3> normals(voxels.size());
+  std::vector<Vec3> normals = detail::advised_vector<Vec3>(voxels.size());
   for (std::size_t i = 0; i < voxels.size(); ++i) {
     const auto k = static_cast<std::size_t>(where[i]);
     normals[i] = k < shell.size() ? smoothed_shell[k] : first[k];

@@ -248,7 +248,7 @@ bool slab_bounds_curvature(double radius) {
 
 // The largest ball around shell voxel i whose face is a digital plane, and that plane; 0 when
 // none is.
-double plane_at(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double cos_face,
+double plane_at(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i, double cos_face,
                 Vec3& plane, Slab& slab) {
   const auto& p = rows.shell()[i];
   const Vec3& n = normals[i];
@@ -407,12 +407,12 @@ class TopColumns {
     Vec3 normal;
     int height;
   };
-  TopColumns(const ShellRows& rows, const std::vector<Vec3>& normals, const AxisFrame& f)
+  TopColumns(const ShellRows& rows, std::span<const Vec3> normals, const AxisFrame& f)
       : n1_(extent(rows, f.a1)), n2_(extent(rows, f.a2)) {
     const Surface& surface = rows.surface();
     const auto& shell = rows.shell();
     begin_.assign(static_cast<std::size_t>(n1_) * static_cast<std::size_t>(n2_) + 1, 0);
-    std::vector<std::uint32_t> column(shell.size(), 0);
+    HugeVector<std::uint32_t> column(shell.size(), 0);
     constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
     for (std::size_t j = 0; j < shell.size(); ++j) {
       std::array<int, 3> above = shell[j];
@@ -424,7 +424,7 @@ class TopColumns {
     }
     for (std::size_t c = 1; c < begin_.size(); ++c) begin_[c] += begin_[c - 1];
     tops_.resize(begin_.back());
-    std::vector<std::uint32_t> next(begin_.begin(), begin_.end() - 1);
+    HugeVector<std::uint32_t> next(begin_.begin(), begin_.end() - 1);
     for (std::size_t j = 0; j < shell.size(); ++j)
       if (column[j] != none) tops_[next[column[j]]++] = {normals[j], shell[j][f.k]};
     first_.resize(begin_.size());
@@ -444,9 +444,9 @@ class TopColumns {
     return static_cast<std::size_t>(c1) + static_cast<std::size_t>(n1_) * static_cast<std::size_t>(c2);
   }
   int n1_, n2_;
-  std::vector<std::uint32_t> begin_;
-  std::vector<Top> tops_;
-  std::vector<const Top*> first_;  // per column, then one past the last
+  HugeVector<std::uint32_t> begin_;
+  HugeVector<Top> tops_;
+  HugeVector<const Top*> first_;  // per column, then one past the last
 };
 
 // The unit normal of the quadric height field h = c0 + c1·u + c2·w + c3·u² + c4·uw + c5·w² at
@@ -544,7 +544,7 @@ bool within(const std::vector<std::array<double, 3>>& points, const double c[6],
 // The normal of the quadric height field through the face of shell voxel i
 // (refit_near_axis_quadrics) on the largest disc that passes; false where none does. `inner`
 // and `ring` are scratch: the face's points (u, w, h) in the inner disc's columns and the ring's.
-bool near_axis_normal(const ShellRows& rows, const TopColumns& tops, const std::vector<Vec3>& normals,
+bool near_axis_normal(const ShellRows& rows, const TopColumns& tops, std::span<const Vec3> normals,
                       std::size_t i, double cos_face, std::vector<std::array<double, 3>>& inner,
                       std::vector<std::array<double, 3>>& ring, Vec3& normal) {
   static_assert(std::size(near_axis_radii) == 2);
@@ -619,15 +619,15 @@ bool near_axis_normal(const ShellRows& rows, const TopColumns& tops, const std::
 
 }  // namespace
 
-void refit_near_axis_quadrics(const ShellRows& rows, std::vector<Vec3>& normals, double radius,
-                              unsigned threads, const std::vector<char>* skip) {
+void refit_near_axis_quadrics(const ShellRows& rows, std::span<Vec3> normals, double radius, unsigned threads,
+                              const HugeVector<char>* skip) {
   const double band = std::max(std::atan(1 / radius), std::atan(1 / smoothing_radius));
   const double cos_band = std::cos(band), cos_face = std::cos(feature_face_deg * M_PI / 180);
   const double cos_change = std::cos(plane_max_change_deg * M_PI / 180);
   const auto& shell = rows.shell();
   // The voxels in the band, in shell order (a normal exactly along an axis is left as it is),
   // and the columns of their directions, on all threads.
-  std::vector<std::size_t> voxels;
+  HugeVector<std::size_t> voxels;
   std::array<bool, 6> needed{};
   for (std::size_t i = 0; i < shell.size(); ++i) {
     const Vec3& n = normals[i];
@@ -645,8 +645,8 @@ void refit_near_axis_quadrics(const ShellRows& rows, std::vector<Vec3>& normals,
       tops[static_cast<std::size_t>(directions[d])].emplace(rows, normals,
                                                             AxisFrame::of_direction(directions[d]));
   });
-  std::vector<Vec3> refitted(normals.size());
-  std::vector<char> changed(normals.size(), 0);
+  HugeVector<Vec3> refitted(normals.size());
+  HugeVector<char> changed(normals.size(), 0);
   parallel_for(voxels.size(), threads, 16, [&](std::size_t begin, std::size_t end) {
     std::vector<std::array<double, 3>> inner, ring;
     for (std::size_t v = begin; v < end; ++v) {
@@ -663,18 +663,18 @@ void refit_near_axis_quadrics(const ShellRows& rows, std::vector<Vec3>& normals,
     if (changed[i]) normals[i] = refitted[i];
 }
 
-void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, unsigned threads,
-                             std::vector<char>* taken) {
+void refit_to_digital_planes(const ShellRows& rows, std::span<Vec3> normals, unsigned threads,
+                             HugeVector<char>* taken) {
   const auto& shell = rows.shell();
   const double cos_face = std::cos(feature_face_deg * M_PI / 180);
   const double cos_change = std::cos(plane_max_change_deg * M_PI / 180);
   // The samples' planes, on all threads.
-  std::vector<std::size_t> samples;
+  HugeVector<std::size_t> samples;
   for (std::size_t i = 0; i < shell.size(); ++i)
     if (plane_sample(shell[i])) samples.push_back(i);
-  std::vector<double> reach(samples.size(), 0);
-  std::vector<Vec3> planes(samples.size());
-  std::vector<Slab> slabs(samples.size());
+  HugeVector<double> reach(samples.size(), 0);
+  HugeVector<Vec3> planes(samples.size());
+  HugeVector<Slab> slabs(samples.size());
   parallel_for(samples.size(), threads, 64, [&](std::size_t begin, std::size_t end) {
     for (std::size_t s = begin; s < end; ++s)
       reach[s] = plane_at(rows, normals, samples[s], cos_face, planes[s], slabs[s]);
@@ -686,7 +686,7 @@ void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, 
     double ball = 0, distance = 0;
     std::size_t sample = 0;
   };
-  std::vector<Best> best(shell.size());
+  HugeVector<Best> best(shell.size());
   for (std::size_t s = 0; s < samples.size(); ++s) {
     if (reach[s] == 0) continue;
     const std::size_t i = samples[s];

@@ -12,8 +12,10 @@
 #pragma once
 
 #include <cstddef>
+#include <span>
 #include <vector>
 
+#include "common/memory.hpp"
 #include "smoothing.hpp"
 #include "voxnorm/model.hpp"
 
@@ -96,8 +98,8 @@ inline constexpr double plane_closer_factor = 0.5;
 // `normals`: every shell voxel's (in rows.shell()'s order), replaced by the digital planes'
 // where a face passes; the same whatever `threads` is.
 // With `taken`, which voxels took a plane (1) or not (0).
-void refit_to_digital_planes(const ShellRows& rows, std::vector<Vec3>& normals, unsigned threads,
-                             std::vector<char>* taken = nullptr);
+void refit_to_digital_planes(const ShellRows& rows, std::span<Vec3> normals, unsigned threads,
+                             HugeVector<char>* taken = nullptr);
 
 // Near an axis a curved surface is digitized as terraces too, and where they are longer than
 // the moments reach (a normal within atan(1/r) of the axis, r the radius; within
@@ -133,7 +135,7 @@ inline constexpr double near_axis_tolerance = 0.25;
 
 // `skip`, if given: the voxels to leave alone (estimate.cpp: those that took a digital plane,
 // and those next to a sharp edge).
-void refit_near_axis_quadrics(const ShellRows& rows, std::vector<Vec3>& normals, double radius,
-                              unsigned threads, const std::vector<char>* skip = nullptr);
+void refit_near_axis_quadrics(const ShellRows& rows, std::span<Vec3> normals, double radius, unsigned threads,
+                              const HugeVector<char>* skip = nullptr);
 
 }  // namespace voxnorm::detail

@@ -111,7 +111,7 @@ void FeatureSmoothing::for_neighbours(const ShellRows& rows, const std::array<in
 }
 
 template <bool Face, bool Popcount>
-Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                                        double share, FaceSums* face, RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
   double agreements[gather_capacity + 16];
@@ -179,26 +179,26 @@ Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, const std::vector<
 // The same code twice: counting bits (first_in, about 45 times a voxel) is one instruction with
 // POPCNT and about 12 without (measured: smoothing of ta_omcv 8 % faster with it).
 VOXNORM_POPCOUNT_TARGET Vec3 FeatureSmoothing::smooth_popcount(const ShellRows& rows,
-                                                               const std::vector<Vec3>& normals,
-                                                               std::size_t i, double share, FaceSums* face,
+                                                               std::span<const Vec3> normals, std::size_t i,
+                                                               double share, FaceSums* face,
                                                                RowCache* cache) const {
   return face ? smooth_gathered<true, true>(rows, normals, i, share, face, cache)
               : smooth_gathered<false, true>(rows, normals, i, share, nullptr, cache);
 }
 
-Vec3 FeatureSmoothing::smooth_baseline(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+Vec3 FeatureSmoothing::smooth_baseline(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                                        double share, FaceSums* face, RowCache* cache) const {
   return face ? smooth_gathered<true, false>(rows, normals, i, share, face, cache)
               : smooth_gathered<false, false>(rows, normals, i, share, nullptr, cache);
 }
 
 VOXNORM_POPCOUNT_TARGET double FeatureSmoothing::curvature_popcount(const ShellRows& rows,
-                                                                    const std::vector<Vec3>& normals,
+                                                                    std::span<const Vec3> normals,
                                                                     std::size_t i, RowCache* cache) const {
   return curvature_gathered<true>(rows, normals, i, cache);
 }
 
-double FeatureSmoothing::normals_curvature(const ShellRows& rows, const std::vector<Vec3>& normals,
+double FeatureSmoothing::normals_curvature(const ShellRows& rows, std::span<const Vec3> normals,
                                            std::size_t i, RowCache* cache) const {
   if (widest_run_ <= 16 && ball_cells_ <= gather_capacity) {
     if (avx_) return curvature_avx(rows, normals, i, cache);
@@ -208,7 +208,7 @@ double FeatureSmoothing::normals_curvature(const ShellRows& rows, const std::vec
   return normals_curvature_walk(rows, normals, i);
 }
 
-Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+Vec3 FeatureSmoothing::smooth(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                               double disagreement, FaceSums* face, RowCache* cache) const {
   if (widest_run_ <= 16 && ball_cells_ <= gather_capacity) {
     const double share = this->share(disagreement);
@@ -221,7 +221,7 @@ Vec3 FeatureSmoothing::smooth(const ShellRows& rows, const std::vector<Vec3>& no
   return smooth_walk(rows, normals, i, disagreement, face);
 }
 
-Vec3 FeatureSmoothing::smooth_walk(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+Vec3 FeatureSmoothing::smooth_walk(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                                    double disagreement, FaceSums* face) const {
   const double share = this->share(disagreement);
   const auto& p = rows.shell()[i];
@@ -276,7 +276,7 @@ Vec3 FeatureSmoothing::smooth_walk(const ShellRows& rows, const std::vector<Vec3
 }
 
 void FeatureSmoothing::add_lean(LeanSums& sums, std::size_t j, std::size_t cell, double agreement) const {
-  const FirstEstimate& e = (*estimates_)[j];
+  const FirstEstimate& e = estimates_[j];
   const double take = e.lean != 0 && agreement >= cos_edge_ ? 1.0 : 0.0;  // a select, not a branch
   const double* t = terms_.data() + cell * terms_per_cell;                // v, v·d, v·dᵢdⱼ
   double* s = sums.s;
@@ -287,7 +287,7 @@ void FeatureSmoothing::add_lean(LeanSums& sums, std::size_t j, std::size_t cell,
 }
 
 double FeatureSmoothing::lean_of(std::size_t i, double share) const {
-  return estimates_ ? (*estimates_)[i].lean * share : 0.0;
+  return estimates_.empty() ? 0.0 : estimates_[i].lean * share;
 }
 
 Vec3 FeatureSmoothing::lean_off(const Vec3& smoothed, const Vec3& n, const LeanSums& sums,
@@ -358,7 +358,7 @@ double FeatureSmoothing::CurvatureSums::curvature(const Vec3& n) const {
   return (along1[0] + along2[1]) / 2;
 }
 
-double FeatureSmoothing::normals_curvature_walk(const ShellRows& rows, const std::vector<Vec3>& normals,
+double FeatureSmoothing::normals_curvature_walk(const ShellRows& rows, std::span<const Vec3> normals,
                                                 std::size_t i) const {
   CurvatureSums sums;
   const Vec3& n = normals[i];
@@ -370,7 +370,7 @@ double FeatureSmoothing::normals_curvature_walk(const ShellRows& rows, const std
 }
 
 template <bool Popcount>
-double FeatureSmoothing::curvature_gathered(const ShellRows& rows, const std::vector<Vec3>& normals,
+double FeatureSmoothing::curvature_gathered(const ShellRows& rows, std::span<const Vec3> normals,
                                             std::size_t i, RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
   const std::size_t n = widest_run_ > 8

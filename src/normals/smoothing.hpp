@@ -8,10 +8,12 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <span>
 #include <utility>
 #include <vector>
 
 #include "bit_rows.hpp"
+#include "common/memory.hpp"
 #include "estimators.hpp"
 #include "voxnorm/model.hpp"
 #include "voxnorm/normal_table.hpp"
@@ -73,9 +75,9 @@ class ShellRows {
  private:
   const Surface& surface_;
   const std::vector<std::array<int, 3>>& shell_;
-  std::vector<std::size_t> begin_;        // per row: index of its first shell voxel; one past the end last
-  BitRows bits_;                          // per row: its shell cells
-  std::vector<std::uint32_t> word_rank_;  // per row and word: the shell bits of the row before it
+  HugeVector<std::size_t> begin_;        // per row: index of its first shell voxel; one past the end last
+  BitRows bits_;                         // per row: its shell cells
+  HugeVector<std::uint32_t> word_rank_;  // per row and word: the shell bits of the row before it
 };
 
 // The angle (σ of its Gaussian weight) over which two neighbours' normals stop mixing.
@@ -133,12 +135,12 @@ class FeatureSmoothing {
   // the sums refit_to_face needs.
   // The face sums are gathered only where near_edge() holds (elsewhere total and count are 0).
   // `cache`, if given, carries the gathering from the previous call (see RowCache).
-  Vec3 smooth(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double disagreement,
+  Vec3 smooth(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i, double disagreement,
               FaceSums* face = nullptr, RowCache* cache = nullptr) const;
   // The same by walking the ball row by row and voxel by voxel, face sums always gathered: what
   // smooth() does for balls wider than its buffers, and its reference in the tests.
-  Vec3 smooth_walk(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
-                   double disagreement, FaceSums* face = nullptr) const;
+  Vec3 smooth_walk(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i, double disagreement,
+                   FaceSums* face = nullptr) const;
   // Whether smooth() found an edge next to the voxel (its FaceSums are then gathered).
   bool near_edge(const FaceSums& face) const;
 
@@ -154,7 +156,7 @@ class FeatureSmoothing {
   // (spheres, cylinders, planes) nothing moves. The smoothed normal turns by FirstEstimate::lean
   // × share() × the shrunk gradient, at most max_lean_turn. Voxels whose lean is 0 are neither
   // corrected nor used.
-  void correct_leans(const std::vector<FirstEstimate>* estimates) { estimates_ = estimates; }
+  void correct_leans(std::span<const FirstEstimate> estimates) { estimates_ = estimates; }
   static constexpr double max_lean_turn = 0.2;  // radians
   // The curvature that the lean fit takes the gradient of, from the normals: the mean curvature
   // H at shell voxel i from the normals of the shell voxels in its ball (the first estimates),
@@ -173,9 +175,9 @@ class FeatureSmoothing {
   // RA2 excess 5.289 → 5.286 (the held-out ones 7.306 → 7.316, 6.236 → 6.238), flips the same.
   // Without the face test (the normals' curvature also next to edges and across creases) the
   // shared meshes measured about 5.41 and the held-out ones 7.50 and 6.40 (an early version).
-  double normals_curvature(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+  double normals_curvature(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                            RowCache* cache = nullptr) const;
-  double normals_curvature_walk(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i) const;
+  double normals_curvature_walk(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i) const;
 
  private:
   double angular(double one_minus_cos) const;
@@ -198,13 +200,13 @@ class FeatureSmoothing {
                                                               std::uint32_t* index, std::uint32_t* cell,
                                                               RowCache* cache) const;
   template <bool Face, bool Popcount>
-  [[gnu::always_inline]] inline Vec3 smooth_gathered(const ShellRows& rows, const std::vector<Vec3>& normals,
+  [[gnu::always_inline]] inline Vec3 smooth_gathered(const ShellRows& rows, std::span<const Vec3> normals,
                                                      std::size_t i, double share, FaceSums* face,
                                                      RowCache* cache) const;
   // smooth_gathered on processors with POPCNT (x86-64: not in the baseline; elsewhere always).
-  Vec3 smooth_popcount(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double share,
+  Vec3 smooth_popcount(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i, double share,
                        FaceSums* face, RowCache* cache) const;
-  Vec3 smooth_baseline(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i, double share,
+  Vec3 smooth_baseline(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i, double share,
                        FaceSums* face, RowCache* cache) const;
   // The same with four neighbours at a time in AVX vectors (smoothing_avx.cpp).
 #if defined(__x86_64__) || defined(__i386__)
@@ -212,7 +214,7 @@ class FeatureSmoothing {
 #else
 #define VOXNORM_SMOOTHING_AVX_TARGET
 #endif
-  VOXNORM_SMOOTHING_AVX_TARGET Vec3 smooth_avx(const ShellRows& rows, const std::vector<Vec3>& normals,
+  VOXNORM_SMOOTHING_AVX_TARGET Vec3 smooth_avx(const ShellRows& rows, std::span<const Vec3> normals,
                                                std::size_t i, double share, FaceSums* face,
                                                RowCache* cache) const;
   static constexpr std::size_t terms_per_cell = 10;  // per cell of the ball: see terms_
@@ -237,11 +239,11 @@ class FeatureSmoothing {
   };
   template <bool Popcount>
   [[gnu::always_inline]] inline double curvature_gathered(const ShellRows& rows,
-                                                          const std::vector<Vec3>& normals, std::size_t i,
+                                                          std::span<const Vec3> normals, std::size_t i,
                                                           RowCache* cache) const;
-  double curvature_popcount(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+  double curvature_popcount(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                             RowCache* cache) const;
-  VOXNORM_SMOOTHING_AVX_TARGET double curvature_avx(const ShellRows& rows, const std::vector<Vec3>& normals,
+  VOXNORM_SMOOTHING_AVX_TARGET double curvature_avx(const ShellRows& rows, std::span<const Vec3> normals,
                                                     std::size_t i, RowCache* cache) const;
   // The lean fit's sums over the neighbours that take part: Σ v·(1, d, d dᵀ), Σ v·h·(1, d), Σ v·h²
   // and Σ v² (v the cell's spatial weight, h the neighbour's curvature), and adding one
@@ -256,7 +258,7 @@ class FeatureSmoothing {
   double lean_of(std::size_t i, double share) const;
   // `smoothed` without the lean that the fit of `sums` around a voxel of normal `own` gives.
   Vec3 lean_off(const Vec3& smoothed, const Vec3& own, const LeanSums& sums, double lean) const;
-  const std::vector<FirstEstimate>* estimates_ = nullptr;
+  std::span<const FirstEstimate> estimates_;  // empty: no leans taken off
   double radius_, angular_inverse_, full_share_disagreement_, cos_face_, cos_edge_;
   bool popcount_, avx_;  // POPCNT and AVX are there and may be used
   // The row offsets that meet the ball, in order (dz, then dy): for gather_neighbours.

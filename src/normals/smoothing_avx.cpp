@@ -84,8 +84,8 @@ __attribute__((target("avx"), noinline)) void lean_sums_avx(const double* terms,
 }  // namespace
 
 VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& rows,
-                                                               const std::vector<Vec3>& normals,
-                                                               std::size_t i, double share, FaceSums* face,
+                                                               std::span<const Vec3> normals, std::size_t i,
+                                                               double share, FaceSums* face,
                                                                RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
   alignas(32) double agreements[gather_capacity + 16];
@@ -171,12 +171,12 @@ VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& 
   const double lean = lean_of(i, share);
   if (lean == 0) return smoothed;
   LeanSums lean_sums;
-  lean_sums_avx(terms, cell, index, agreements, estimates_->data(), n, cos_edge_, lean_sums.s);
+  lean_sums_avx(terms, cell, index, agreements, estimates_.data(), n, cos_edge_, lean_sums.s);
   return lean_off(smoothed, own, lean_sums, lean);
 }
 
 VOXNORM_SMOOTHING_AVX_TARGET double FeatureSmoothing::curvature_avx(const ShellRows& rows,
-                                                                    const std::vector<Vec3>& normals,
+                                                                    std::span<const Vec3> normals,
                                                                     std::size_t i, RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
   const auto& p = rows.shell()[i];
@@ -223,12 +223,12 @@ VOXNORM_SMOOTHING_AVX_TARGET double FeatureSmoothing::curvature_avx(const ShellR
 
 #else
 
-double FeatureSmoothing::curvature_avx(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+double FeatureSmoothing::curvature_avx(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                                        RowCache* cache) const {
   return curvature_popcount(rows, normals, i, cache);
 }
 
-Vec3 FeatureSmoothing::smooth_avx(const ShellRows& rows, const std::vector<Vec3>& normals, std::size_t i,
+Vec3 FeatureSmoothing::smooth_avx(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                                   double share, FaceSums* face, RowCache* cache) const {
   return smooth_popcount(rows, normals, i, share, face, cache);
 }

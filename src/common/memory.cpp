@@ -1,0 +1,134 @@
+// The huge blocks of memory.hpp: mapped in whole 2 MiB pages and kept for reuse.
+#include "common/memory.hpp"
+
+#include <mutex>
+#include <new>
+#include <vector>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
+#if defined(__SANITIZE_ADDRESS__)
+#define VOXNORM_HUGE_BLOCKS_FROM_NEW 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define VOXNORM_HUGE_BLOCKS_FROM_NEW 1
+#endif
+#endif
+#if !defined(__linux__) || !defined(MADV_HUGEPAGE)
+#define VOXNORM_HUGE_BLOCKS_FROM_NEW 1
+#endif
+
+namespace voxnorm::detail {
+
+#if defined(VOXNORM_HUGE_BLOCKS_FROM_NEW)
+
+void* allocate_huge_block(std::size_t bytes) { return ::operator new(bytes); }
+void free_huge_block(void* p, std::size_t) noexcept { ::operator delete(p); }
+std::size_t cached_huge_block_bytes() { return 0; }
+bool huge_blocks_mapped() { return false; }
+void release_huge_block_cache() noexcept {}
+
+#else
+
+namespace {
+
+struct Block {
+  void* p;
+  std::size_t bytes;  // whole huge pages
+};
+
+// The blocks handed out (each with its size, which the caller's byte count need not round to:
+// a cached block may be larger) and those kept for reuse.
+struct Blocks {
+  std::mutex mutex;
+  std::vector<Block> live, cached;
+  std::size_t cached_bytes = 0;
+};
+
+Blocks& blocks() {
+  static Blocks* const all = new Blocks;  // never destroyed: blocks may be freed during exit
+  return *all;
+}
+
+void* map_huge(std::size_t bytes) {
+  // Mapped with a huge page to spare, then cut to the 2 MiB boundaries inside.
+  void* const map =
+      mmap(nullptr, bytes + huge_page_bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (map == MAP_FAILED) throw std::bad_alloc();
+  const auto first = reinterpret_cast<std::uintptr_t>(map);
+  const std::uintptr_t begin = (first + huge_page_bytes - 1) & ~(huge_page_bytes - 1);
+  if (begin > first) munmap(map, begin - first);
+  const std::uintptr_t end = begin + bytes, last = first + bytes + huge_page_bytes;
+  if (last > end) munmap(reinterpret_cast<void*>(end), last - end);
+  madvise(reinterpret_cast<void*>(begin), bytes, MADV_HUGEPAGE);  // advice only
+  return reinterpret_cast<void*>(begin);
+}
+
+}  // namespace
+
+void* allocate_huge_block(std::size_t bytes) {
+  if (bytes > SIZE_MAX - 2 * huge_page_bytes) throw std::bad_alloc();
+  const std::size_t rounded = (bytes + huge_page_bytes - 1) / huge_page_bytes * huge_page_bytes;
+  Blocks& all = blocks();
+  std::lock_guard<std::mutex> lock(all.mutex);
+  all.live.reserve(all.live.size() + 1);  // so that recording the block below cannot throw
+  // The smallest cached block that serves, if one is at most twice the size.
+  std::size_t best = all.cached.size();
+  for (std::size_t k = 0; k < all.cached.size(); ++k)
+    if (all.cached[k].bytes >= rounded && all.cached[k].bytes <= 2 * rounded &&
+        (best == all.cached.size() || all.cached[k].bytes < all.cached[best].bytes))
+      best = k;
+  Block block;
+  if (best < all.cached.size()) {
+    block = all.cached[best];
+    all.cached.erase(all.cached.begin() + static_cast<std::ptrdiff_t>(best));
+    all.cached_bytes -= block.bytes;
+  } else {
+    block = {map_huge(rounded), rounded};
+  }
+  all.live.push_back(block);
+  return block.p;
+}
+
+void free_huge_block(void* p, std::size_t) noexcept {
+  if (!p) return;
+  Blocks& all = blocks();
+  std::lock_guard<std::mutex> lock(all.mutex);
+  std::size_t k = 0;
+  while (k < all.live.size() && all.live[k].p != p) ++k;
+  if (k == all.live.size()) return;  // not ours: cannot happen
+  const Block block = all.live[k];
+  all.live[k] = all.live.back();
+  all.live.pop_back();
+  if (all.cached_bytes + block.bytes <= huge_block_cache_bytes) {
+    try {
+      all.cached.push_back(block);
+      all.cached_bytes += block.bytes;
+      return;
+    } catch (...) {  // no room to remember it: give it back
+    }
+  }
+  munmap(block.p, block.bytes);
+}
+
+bool huge_blocks_mapped() { return true; }
+
+void release_huge_block_cache() noexcept {
+  Blocks& all = blocks();
+  std::lock_guard<std::mutex> lock(all.mutex);
+  for (const Block& block : all.cached) munmap(block.p, block.bytes);
+  all.cached.clear();
+  all.cached_bytes = 0;
+}
+
+std::size_t cached_huge_block_bytes() {
+  Blocks& all = blocks();
+  std::lock_guard<std::mutex> lock(all.mutex);
+  return all.cached_bytes;
+}
+
+#endif
+
+}  // namespace voxnorm::detail

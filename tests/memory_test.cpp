@@ -1,0 +1,82 @@
+// The huge blocks of common/memory.hpp: HugeVector keeps what is written at every size, and
+// freed blocks are reused, within the cache's bound.
+#include "common/memory.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <memory>
+#include <numeric>
+#include <vector>
+
+namespace voxnorm::detail {
+namespace {
+
+TEST(HugeBlocks, HugeVectorsHoldWhatIsWrittenAtEverySize) {
+  const std::size_t threshold = huge_block_threshold / sizeof(double);
+  for (const std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{1000}, threshold - 1, threshold,
+                              threshold + 1, (std::size_t{5} << 20) / sizeof(double)}) {
+    SCOPED_TRACE(n);
+    HugeVector<double> v(n);
+    std::iota(v.begin(), v.end(), 1.0);
+    HugeVector<double> copy = v;
+    HugeVector<double> moved = std::move(v);
+    moved.resize(2 * n + 3, -1.0);  // grows into another block
+    ASSERT_EQ(copy.size(), n);
+    for (std::size_t i = 0; i < n; ++i) {
+      ASSERT_EQ(copy[i], double(i + 1));
+      ASSERT_EQ(moved[i], double(i + 1));
+    }
+    for (std::size_t i = n; i < moved.size(); ++i) ASSERT_EQ(moved[i], -1.0);
+  }
+}
+
+TEST(HugeBlocks, AFreedBlockServesTheNextArrayOfItsSize) {
+  if (!huge_blocks_mapped())
+    GTEST_SKIP() << "blocks from operator new in this build (sanitizer or not Linux)";
+  release_huge_block_cache();
+  EXPECT_EQ(cached_huge_block_bytes(), 0u);
+  const std::size_t n = (std::size_t{3} << 20) / sizeof(double);  // 3 MiB: a block of two huge pages
+  const std::size_t before = 0;
+  const double* first;
+  {
+    HugeVector<double> v(n, 1.0);
+    first = v.data();
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(first) % huge_page_bytes, 0u);
+  }
+  EXPECT_EQ(cached_huge_block_bytes(), before + (std::size_t{4} << 20));
+  {
+    HugeVector<double> again(n - 1000, 2.0);  // a little smaller: the same block serves
+    EXPECT_EQ(again.data(), first);
+    EXPECT_EQ(cached_huge_block_bytes(), before);
+    HugeVector<double> other(n);  // the cached block is taken: a new one
+    EXPECT_NE(other.data(), first);
+  }
+  {
+    HugeVector<double> larger(3 * n);  // more than the cached blocks: not theirs
+    EXPECT_NE(larger.data(), first);
+  }
+  // Now a block of five huge pages is cached too, and with the two of four taken, it is too large
+  // (more than twice) for an array of 3 MiB.
+  HugeVector<double> a(n), b(n);
+  EXPECT_EQ(cached_huge_block_bytes(), std::size_t{10} << 20);
+  HugeVector<double> c(n);
+  EXPECT_EQ(cached_huge_block_bytes(), std::size_t{10} << 20);
+}
+
+TEST(HugeBlocks, TheCacheStaysWithinItsBound) {
+  if (!huge_blocks_mapped())
+    GTEST_SKIP() << "blocks from operator new in this build (sanitizer or not Linux)";
+  release_huge_block_cache();
+  std::vector<HugeVector<std::uint8_t>> many;
+  const std::size_t each = std::size_t{3} << 20;
+  for (std::size_t k = 0; k < 2 * huge_block_cache_bytes / each; ++k)
+    many.emplace_back(each, std::uint8_t(k));
+  for (std::size_t k = 0; k < many.size(); ++k) EXPECT_EQ(many[k][each - 1], std::uint8_t(k));
+  many.clear();
+  EXPECT_LE(cached_huge_block_bytes(), huge_block_cache_bytes);
+  EXPECT_GT(cached_huge_block_bytes(), huge_block_cache_bytes / 2);
+}
+
+}  // namespace
+}  // namespace voxnorm::detail

@@ -124,4 +124,29 @@ struct HugePageAllocator {
 template <typename T>
 using HugeVector = std::vector<T, HugePageAllocator<T>>;
 
+// An uninitialised array of trivial T from the same blocks (for arrays that are written whole
+// right after allocation).
+struct HugeBlockDeleter {
+  std::size_t bytes = 0;
+  void operator()(void* p) const noexcept {
+    if (bytes >= huge_block_threshold) {
+      free_huge_block(p, bytes);
+    } else {
+      ::operator delete(p);
+    }
+  }
+};
+template <typename T>
+using HugeArray = std::unique_ptr<T[], HugeBlockDeleter>;
+
+template <typename T>
+HugeArray<T> allocate_huge(std::size_t count) {
+  static_assert(std::is_trivially_copyable_v<T> && std::is_trivially_destructible_v<T>);
+  static_assert(alignof(T) <= __STDCPP_DEFAULT_NEW_ALIGNMENT__);
+  if (count > SIZE_MAX / sizeof(T)) throw std::bad_alloc();
+  const std::size_t bytes = std::max<std::size_t>(count, 1) * sizeof(T);
+  void* const p = bytes >= huge_block_threshold ? allocate_huge_block(bytes) : ::operator new(bytes);
+  return HugeArray<T>(static_cast<T*>(p), HugeBlockDeleter{bytes});
+}
+
 }  // namespace voxnorm::detail

@@ -18,7 +18,7 @@ class BallMomentSums {
  public:
   // Moments of `field` (one value per cell, 0 or 1) over the ball of `radius` around each voxel
   // (its centre included), for `voxels`, on `threads`.
-  BallMomentSums(const Surface& surface, double radius, const std::vector<double>& field,
+  BallMomentSums(const Surface& surface, double radius, std::span<const double> field,
                  std::span<const std::array<int, 3>> voxels, unsigned threads) {
     // Moments: 1, |d_a| (odd on a), d_a² and |d_a·d_b| (odd on a and b). When every ball holds
     // the whole grid they are the field's global moments about the voxel: three sums for all.

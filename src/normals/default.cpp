@@ -322,7 +322,7 @@ class MomentScale {
   void build_rows(unsigned threads) {
     const int nx = surface_.nx(), ny = surface_.ny(), nz = surface_.nz();
     const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz;
-    rows_ = allocate_large<float>(3 * cells);  // uninitialised: every row is written below, on all threads
+    rows_ = allocate_huge<float>(3 * cells);  // uninitialised: every row is written below, on all threads
     parallel_for(static_cast<std::size_t>(ny) * nz, threads, 64, [&](std::size_t begin, std::size_t end) {
       LineSmoother smoother(nx, reach_, boxes_, weights_);
       std::vector<double> line(static_cast<std::size_t>(nx)), out[3];
@@ -391,8 +391,8 @@ class MomentScale {
 
     // (source A index, power of y) for the six B fields.
     static constexpr int b_jobs[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 0}, {1, 1}, {2, 0}};
-    std::array<LargeArray<double>, 6> b_fields;  // uninitialised: the y pass writes every cell
-    for (auto& f : b_fields) f = allocate_large<double>(cells);
+    std::array<HugeArray<double>, 6> b_fields;  // uninitialised: the y pass writes every cell
+    for (auto& f : b_fields) f = allocate_huge<double>(cells);
     parallel_for(static_cast<std::size_t>(nz), threads, 1, [&](std::size_t begin, std::size_t end) {
       LineSmoother along_x(nx, reach_, boxes_, weights_), along_y(ny, reach_, boxes_, weights_);
       std::vector<double> occupancy(slice), a_fields[3];
@@ -523,9 +523,9 @@ class MomentScale {
   double flat_moment_ = 0;
   std::optional<BallOutside> outside_;  // the orientation ball's outside cells
   Summation strategy_ = Summation::direct;
-  std::vector<int> slot_;  // per cell: its index among the targets, or −1
-  std::vector<std::array<double, 10>> target_fields_;
-  LargeArray<float> rows_;  // 3 per cell (rows summation)
+  HugeVector<int> slot_;  // per cell: its index among the targets, or −1
+  HugeVector<std::array<double, 10>> target_fields_;
+  HugeArray<float> rows_;  // 3 per cell (rows summation)
 };
 
 }  // namespace

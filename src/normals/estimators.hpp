@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/memory.hpp"
 #include "common/parallel.hpp"
 #include "voxnorm/normals.hpp"
 
@@ -150,8 +151,8 @@ class TangentPlaneEstimator : public Estimator {
   bool direct_sums(int x, int y, int z, int axis, TangentSums& sums, Scratch& scratch) const;
   // The same sums for many voxels by FFT (FFTW builds only; empty otherwise), as NE − SE and
   // SW − SE only (see TangentSums). `axes`: the normal axis per voxel, or empty for each voxel's own.
-  std::vector<TangentSums> fft_sums(std::span<const std::array<int, 3>> voxels, std::span<const int> axes,
-                                    unsigned threads) const;
+  HugeVector<TangentSums> fft_sums(std::span<const std::array<int, 3>> voxels, std::span<const int> axes,
+                                   unsigned threads) const;
   // A bound on |FFT sum − direct sum| for every component of every sum (the FFT's rounding).
   double fft_noise() const;
 
@@ -171,8 +172,8 @@ class TangentPlaneEstimator : public Estimator {
   mutable std::size_t ball_cells_ = 0;    // offsets with a non-zero kernel
   double kernel_l1_ = 0, kernel_l2_ = 0;  // Σ|k(d)| and (Σ|k(d)|²)^½ over the ball clipped to the grid
   Summation strategy_ = Summation::direct;
-  std::vector<int> slot_;  // FFT path: per cell, its index in sums_, or −1
-  std::vector<TangentSums> sums_;
+  HugeVector<int> slot_;  // FFT path: per cell, its index in sums_, or −1
+  HugeVector<TangentSums> sums_;
   double noise_ = 0;
   mutable std::atomic<std::size_t> fallbacks_{0};
 };

@@ -3,9 +3,6 @@
 #include "normals/fft_correlation.hpp"
 
 #include <fftw3.h>
-#if __has_include(<sys/mman.h>)
-#include <sys/mman.h>  // madvise
-#endif
 
 #include <algorithm>
 #include <cmath>
@@ -16,6 +13,7 @@
 #include <new>
 #include <thread>
 
+#include "common/memory.hpp"
 #include "common/parallel.hpp"
 
 namespace voxnorm::detail {
@@ -30,29 +28,33 @@ std::mutex& planner_mutex() {
 constexpr int field_z_parts = 4;  // the field's z pass: parts of its y rows, run on the threads
 
 // Every array on a 64-byte boundary at least (executing a plan on new arrays needs them aligned
-// alike, to FFTW's SIMD width); large ones on 2 MiB boundaries and, on Linux, in transparent huge
-// pages where the system allows them: they are freshly allocated, and first touching them page
-// by page can cost more than the transforms.
-constexpr std::size_t huge_page = std::size_t{2} << 20;
+// alike, to FFTW's SIMD width); large ones in huge blocks (common/memory.hpp: 2 MiB boundaries,
+// transparent huge pages, kept for the next correlator): first touching fresh memory page by
+// page can cost more than the transforms.
 
 template <typename T>
 AlignedArray<T> allocate(std::size_t count) {
   std::size_t bytes = sizeof(T) * std::max<std::size_t>(count, 1);
-  const std::size_t alignment = bytes >= huge_page ? huge_page : 64;
-  bytes = (bytes + alignment - 1) / alignment * alignment;
-  void* p = std::aligned_alloc(alignment, bytes);
+  // Huge blocks are on 2 MiB boundaries and kept for reuse (no page faults the next time).
+  if (bytes >= huge_block_threshold)
+    return AlignedArray<T>(static_cast<T*>(allocate_huge_block(bytes)), {bytes});
+  bytes = (bytes + 63) / 64 * 64;
+  void* p = std::aligned_alloc(64, bytes);
   if (!p) throw std::bad_alloc();
-#ifdef MADV_HUGEPAGE
-  if (alignment == huge_page) madvise(p, bytes, MADV_HUGEPAGE);  // advice only
-#endif
-  return AlignedArray<T>(static_cast<T*>(p));
+  return AlignedArray<T>(static_cast<T*>(p), {bytes});
 }
 
 fftw_complex* as_fftw(std::complex<double>* p) { return reinterpret_cast<fftw_complex*>(p); }
 
 }  // namespace
 
-void AlignedFree::operator()(void* p) const { std::free(p); }
+void AlignedFree::operator()(void* p) const {
+  if (bytes >= huge_block_threshold) {
+    free_huge_block(p, bytes);
+  } else {
+    std::free(p);
+  }
+}
 
 int smooth_size(int n) {
   for (int m = std::max(n, 1);; ++m) {
@@ -128,7 +130,7 @@ struct FieldCorrelator::Plans {
 };
 
 FieldCorrelator::FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach,
-                                 const std::vector<double>& field, unsigned threads)
+                                 std::span<const double> field, unsigned threads)
     : size_(padded_size(n, reach)), reach_(reach), plans_(std::make_unique<Plans>()) {
   if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
   const int Lx = size_[0], Ly = size_[1], Lz = size_[2], Hx = Lx / 2 + 1;

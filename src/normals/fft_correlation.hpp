@@ -8,12 +8,17 @@
 #include <complex>
 #include <cstddef>
 #include <memory>
+#include <span>
 #include <vector>
+
+#include "common/memory.hpp"
 
 namespace voxnorm::detail {
 
-// Frees the correlator's arrays (std::aligned_alloc).
+// Frees the correlator's arrays: from huge blocks (common/memory.hpp) from huge_block_threshold
+// bytes on, else from std::aligned_alloc.
 struct AlignedFree {
+  std::size_t bytes = 0;
   void operator()(void* p) const;
 };
 template <typename T>
@@ -31,7 +36,7 @@ int smooth_size(int n);
 class FieldCorrelator {
  public:
   // The field's transform runs on `threads` (0: all cores).
-  FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach, const std::vector<double>& field,
+  FieldCorrelator(std::array<int, 3> n, std::array<int, 3> reach, std::span<const double> field,
                   unsigned threads = 1);
   ~FieldCorrelator();  // destroys the plans (under the planner's lock)
   FieldCorrelator(const FieldCorrelator&) = delete;
@@ -103,7 +108,7 @@ class FieldCorrelator {
     double phase_ = 1;  // and sign
     const double* output_;
     std::vector<char> slab_used_;  // z slabs of the kernel with a row set
-    std::vector<double> octant_;   // set_symmetric's spectrum on the octant, and its lines:
+    HugeVector<double> octant_;    // set_symmetric's spectrum on the octant, and its lines:
     AlignedArray<double> lines_;
     AlignedArray<std::complex<double>> line_spectra_;
   };

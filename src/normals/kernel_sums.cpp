@@ -37,7 +37,7 @@ std::array<int, 3> KernelSums::clipped_reach(const Surface& surface, double radi
   return {std::min(r, surface.nx() - 1), std::min(r, surface.ny() - 1), std::min(r, surface.nz() - 1)};
 }
 
-KernelSums::KernelSums(const Surface& surface, const std::vector<double>& field, std::array<int, 3> reach,
+KernelSums::KernelSums(const Surface& surface, std::span<const double> field, std::array<int, 3> reach,
                        const std::vector<SymmetricKernel>& kernels,
                        std::span<const std::array<int, 3>> voxels, unsigned threads)
     : nx_(surface.nx()), ny_(surface.ny()), kernels_(kernels.size()) {

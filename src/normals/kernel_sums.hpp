@@ -9,6 +9,7 @@
 #include <span>
 #include <vector>
 
+#include "common/memory.hpp"
 #include "voxnorm/surface.hpp"
 
 namespace voxnorm::detail {
@@ -16,14 +17,14 @@ namespace voxnorm::detail {
 // k(d) = m(|d_x|, |d_y|, |d_z|) · Π sgn(d_a) over the odd axes, for |d_a| ≤ reach_a.
 struct SymmetricKernel {
   std::array<bool, 3> odd{};
-  std::vector<double> octant;  // m for d ≥ 0: (reach_x + 1)·(reach_y + 1)·(reach_z + 1), x fastest
+  HugeVector<double> octant;  // m for d ≥ 0: (reach_x + 1)·(reach_y + 1)·(reach_z + 1), x fastest
 };
 
 // A field for KernelSums: 1 at the cells where cell(x, y, z) holds, else 0.
 template <typename Predicate>
-std::vector<double> cell_field(const Surface& surface, Predicate cell) {
+HugeVector<double> cell_field(const Surface& surface, Predicate cell) {
   const std::size_t nx = static_cast<std::size_t>(surface.nx()), ny = static_cast<std::size_t>(surface.ny());
-  std::vector<double> field(nx * ny * static_cast<std::size_t>(surface.nz()), 0.0);
+  HugeVector<double> field(nx * ny * static_cast<std::size_t>(surface.nz()), 0.0);
   for (int z = 0; z < surface.nz(); ++z)
     for (int y = 0; y < surface.ny(); ++y)
       for (int x = 0; x < surface.nx(); ++x)
@@ -39,7 +40,7 @@ class KernelSums {
   // Σ_p field(p)·k(p − c) for every kernel and every voxel c of `voxels`, on `threads`. `field`:
   // one value per cell of the grid (x fastest); `reach`: the kernels' half-widths, at most the
   // grid's size − 1 on each axis.
-  KernelSums(const Surface& surface, const std::vector<double>& field, std::array<int, 3> reach,
+  KernelSums(const Surface& surface, std::span<const double> field, std::array<int, 3> reach,
              const std::vector<SymmetricKernel>& kernels, std::span<const std::array<int, 3>> voxels,
              unsigned threads);
 
@@ -67,8 +68,8 @@ class KernelSums {
   }
   int nx_, ny_;
   std::size_t kernels_;
-  std::vector<int> slot_;
-  std::vector<double> sums_;
+  HugeVector<int> slot_;
+  HugeVector<double> sums_;
   double noise_ = 0;
 };
 

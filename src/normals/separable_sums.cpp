@@ -36,7 +36,7 @@ SeparableFirstMoments::SeparableFirstMoments(const Surface& surface, const std::
   for (auto& ids : by_plane)
     std::stable_sort(ids.begin(), ids.end(),
                      [&](std::size_t a, std::size_t b) { return voxels[a][1] < voxels[b][1]; });
-  std::vector<float> solid(cells, 0.0f);
+  HugeVector<float> solid(cells, 0.0f);
   parallel_for(static_cast<std::size_t>(nz_), threads, 4, [&](std::size_t begin, std::size_t end) {
     for (std::size_t z = begin; z < end; ++z)
       for (int y = 0; y < ny_; ++y)

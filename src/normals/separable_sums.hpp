@@ -12,6 +12,7 @@
 #include <span>
 #include <vector>
 
+#include "common/memory.hpp"
 #include "voxnorm/surface.hpp"
 
 namespace voxnorm::detail {
@@ -38,8 +39,8 @@ class SeparableFirstMoments {
 
  private:
   int nx_, ny_, nz_;
-  std::vector<int> slot_;      // per cell: the voxel's index, or −1
-  std::vector<double> first_;  // 3 per voxel
+  HugeVector<int> slot_;      // per cell: the voxel's index, or −1
+  HugeVector<double> first_;  // 3 per voxel
   double noise_ = 0;
 };
 

@@ -276,20 +276,20 @@ double TangentPlaneEstimator::fft_noise() const {
 #endif
 }
 
-std::vector<TangentSums> TangentPlaneEstimator::fft_sums(std::span<const std::array<int, 3>> voxels,
-                                                         std::span<const int> axes, unsigned threads) const {
+HugeVector<TangentSums> TangentPlaneEstimator::fft_sums(std::span<const std::array<int, 3>> voxels,
+                                                        std::span<const int> axes, unsigned threads) const {
 #if VOXNORM_HAVE_FFTW
   const std::array<int, 3> n{surface_.nx(), surface_.ny(), surface_.nz()};
-  std::vector<TangentSums> sums(voxels.size());
+  HugeVector<TangentSums> sums(voxels.size());
   if (voxels.empty()) return sums;
-  std::vector<double> field(static_cast<std::size_t>(n[0]) * n[1] * n[2], 0.0);
+  HugeVector<double> field(static_cast<std::size_t>(n[0]) * n[1] * n[2], 0.0);
   for (const auto& p : surface_.shell()) field[cell(p[0], p[1], p[2])] = 1;
   const FieldCorrelator correlator(n, reach_, field, threads);
 
   // |k_a(d)| = |d_a|/|d|³ over one octant (d ≥ 0) of the clipped ball, 0 outside it: every kernel
   // below is these magnitudes with signs. Rows along x, for each (|dy|, |dz|).
   const int ox = reach_[0] + 1, oy = reach_[1] + 1, oz = reach_[2] + 1;
-  std::array<std::vector<double>, 3> octant;
+  std::array<HugeVector<double>, 3> octant;
   for (auto& o : octant) o.assign(static_cast<std::size_t>(ox) * oy * oz, 0.0);
   for (int dz = 0; dz < oz; ++dz)
     for (int dy = 0; dy < oy; ++dy)
@@ -356,7 +356,7 @@ std::vector<TangentSums> TangentPlaneEstimator::fft_sums(std::span<const std::ar
       for (int component = 0; component < 3; ++component) jobs.push_back({axis, component});
   for (int a = 0; a < 3; ++a) jobs.push_back({-1, a});
   // Without given axes, each axis's differences for every voxel, until the axes are known.
-  std::array<std::vector<std::array<Vec3, 2>>, 3> candidates;
+  std::array<HugeVector<std::array<Vec3, 2>>, 3> candidates;
   if (axes.empty())
     for (auto& c : candidates) c.resize(voxels.size());
   parallel_for(jobs.size(), workers, 1, [&](std::size_t begin, std::size_t end) {

@@ -9,6 +9,8 @@
 #include <numeric>
 #include <vector>
 
+#include "voxnorm/normals.hpp"
+
 namespace voxnorm::detail {
 namespace {
 
@@ -76,6 +78,15 @@ TEST(HugeBlocks, TheCacheStaysWithinItsBound) {
   many.clear();
   EXPECT_LE(cached_huge_block_bytes(), huge_block_cache_bytes);
   EXPECT_GT(cached_huge_block_bytes(), huge_block_cache_bytes / 2);
+}
+
+TEST(HugeBlocks, ReleasingTheWorkingMemoryEmptiesTheCache) {
+  { HugeVector<double> v((std::size_t{1} << 20) / sizeof(double), 1.0); }
+  if (huge_blocks_mapped()) {
+    EXPECT_GT(cached_huge_block_bytes(), 0u);
+  }
+  release_working_memory();
+  EXPECT_EQ(cached_huge_block_bytes(), 0u);
 }
 
 }  // namespace

@@ -71,4 +71,12 @@ struct SectionNormalStats {
 SectionNormalStats recompute_section_normals(Section& section, const NormalTable& table,
                                              const NormalOptions& options, bool only_missing);
 
+// The estimators' large working arrays (per voxel and per grid cell, from 256 KiB on) come from
+// whole 2 MiB huge pages, and those a call frees are kept for the next calls, up to 64 MiB in
+// all, so that the next model touches no fresh memory for them (on the project's machine a
+// fresh 4 KiB page costs 12–15 µs; `default` on a Kirov-size model used to touch about 380 a
+// call). This gives the kept ones back to the system now; otherwise they stay until the process
+// ends.
+void release_working_memory() noexcept;
+
 }  // namespace voxnorm

@@ -477,6 +477,8 @@ std::vector<Vec3> estimate_normals(const Surface& surface, std::span<const std::
   return estimate_each(surface, voxels, options);
 }
 
+void release_working_memory() noexcept { detail::release_huge_block_cache(); }
+
 SectionNormalStats recompute_section_normals(Section& section, const NormalTable& table,
                                              const NormalOptions& options, bool only_missing) {
   SectionNormalStats stats;

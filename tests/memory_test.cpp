@@ -20,6 +20,9 @@ TEST(HugeBlocks, HugeVectorsHoldWhatIsWrittenAtEverySize) {
                               threshold + 1, (std::size_t{5} << 20) / sizeof(double)}) {
     SCOPED_TRACE(n);
     HugeVector<double> v(n);
+    if (n * sizeof(double) >= huge_block_threshold) {  // a huge block, in every build
+      EXPECT_EQ(reinterpret_cast<std::uintptr_t>(v.data()) % huge_page_bytes, 0u);
+    }
     std::iota(v.begin(), v.end(), 1.0);
     HugeVector<double> copy = v;
     HugeVector<double> moved = std::move(v);

@@ -24,8 +24,13 @@ namespace voxnorm::detail {
 
 #if defined(VOXNORM_HUGE_BLOCKS_FROM_NEW)
 
-void* allocate_huge_block(std::size_t bytes) { return ::operator new(bytes); }
-void free_huge_block(void* p, std::size_t) noexcept { ::operator delete(p); }
+// On 2 MiB boundaries as the mapped blocks are (the FFT's arrays need their alignment alike).
+void* allocate_huge_block(std::size_t bytes) {
+  return ::operator new (bytes, std::align_val_t{huge_page_bytes});
+}
+void free_huge_block(void* p, std::size_t) noexcept {
+  ::operator delete (p, std::align_val_t{huge_page_bytes});
+}
 std::size_t cached_huge_block_bytes() { return 0; }
 bool huge_blocks_mapped() { return false; }
 void release_huge_block_cache() noexcept {}

@@ -80,7 +80,8 @@ LargeArray<T> allocate_large(std::size_t count) {
 // to touch, of huge pages 0.23 ms), and 37,000–58,000 on the 10⁶-voxel sphere. A freed block is
 // kept for the next call (a block at least as large and at most twice as large serves), up to
 // huge_block_cache_bytes in all; beyond that it goes back to the system. In builds with
-// AddressSanitizer the blocks come from operator new, so that it still sees every array.
+// AddressSanitizer the blocks come from operator new (on 2 MiB boundaries still), so that it
+// still sees every array.
 inline constexpr std::size_t huge_block_threshold = std::size_t{256} << 10;
 inline constexpr std::size_t huge_block_cache_bytes = std::size_t{64} << 20;
 void* allocate_huge_block(std::size_t bytes);  // throws std::bad_alloc
@@ -92,8 +93,20 @@ bool huge_blocks_mapped();
 // Gives the cached blocks back to the system.
 void release_huge_block_cache() noexcept;
 
-// A std::allocator for per-voxel and per-cell arrays: blocks from huge_block_threshold bytes on
-// from allocate_huge_block, smaller ones from operator new.
+// `bytes` from allocate_huge_block from huge_block_threshold on, else from operator new; and
+// freeing them (with the same count).
+inline void* allocate_working(std::size_t bytes) {
+  return bytes >= huge_block_threshold ? allocate_huge_block(bytes) : ::operator new(bytes);
+}
+inline void free_working(void* p, std::size_t bytes) noexcept {
+  if (bytes >= huge_block_threshold) {
+    free_huge_block(p, bytes);
+  } else {
+    ::operator delete(p);
+  }
+}
+
+// A std::allocator for per-voxel and per-cell arrays (allocate_working).
 template <typename T>
 struct HugePageAllocator {
   using value_type = T;
@@ -103,18 +116,9 @@ struct HugePageAllocator {
   HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
   T* allocate(std::size_t n) {
     if (n > SIZE_MAX / sizeof(T)) throw std::bad_array_new_length();
-    const std::size_t bytes = n * sizeof(T);
-    return static_cast<T*>(bytes >= huge_block_threshold ? allocate_huge_block(bytes)
-                                                         : ::operator new(bytes));
+    return static_cast<T*>(allocate_working(n * sizeof(T)));
   }
-  void deallocate(T* p, std::size_t n) noexcept {
-    const std::size_t bytes = n * sizeof(T);
-    if (bytes >= huge_block_threshold) {
-      free_huge_block(p, bytes);
-    } else {
-      ::operator delete(p);
-    }
-  }
+  void deallocate(T* p, std::size_t n) noexcept { free_working(p, n * sizeof(T)); }
   template <typename U>
   bool operator==(const HugePageAllocator<U>&) const noexcept {
     return true;
@@ -128,13 +132,7 @@ using HugeVector = std::vector<T, HugePageAllocator<T>>;
 // right after allocation).
 struct HugeBlockDeleter {
   std::size_t bytes = 0;
-  void operator()(void* p) const noexcept {
-    if (bytes >= huge_block_threshold) {
-      free_huge_block(p, bytes);
-    } else {
-      ::operator delete(p);
-    }
-  }
+  void operator()(void* p) const noexcept { free_working(p, bytes); }
 };
 template <typename T>
 using HugeArray = std::unique_ptr<T[], HugeBlockDeleter>;
@@ -145,8 +143,7 @@ HugeArray<T> allocate_huge(std::size_t count) {
   static_assert(alignof(T) <= __STDCPP_DEFAULT_NEW_ALIGNMENT__);
   if (count > SIZE_MAX / sizeof(T)) throw std::bad_alloc();
   const std::size_t bytes = std::max<std::size_t>(count, 1) * sizeof(T);
-  void* const p = bytes >= huge_block_threshold ? allocate_huge_block(bytes) : ::operator new(bytes);
-  return HugeArray<T>(static_cast<T*>(p), HugeBlockDeleter{bytes});
+  return HugeArray<T>(static_cast<T*>(allocate_working(bytes)), HugeBlockDeleter{bytes});
 }
 
 }  // namespace voxnorm::detail

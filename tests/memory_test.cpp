@@ -1,5 +1,5 @@
-// The huge blocks of common/memory.hpp: HugeVector keeps what is written at every size, and
-// freed blocks are reused, within the cache's bound.
+// The huge and page blocks of common/memory.hpp: HugeVector keeps what is written at every size,
+// and freed blocks are reused, within the cache's bounds.
 #include "common/memory.hpp"
 
 #include <gtest/gtest.h>
@@ -16,8 +16,10 @@ namespace {
 
 TEST(HugeBlocks, HugeVectorsHoldWhatIsWrittenAtEverySize) {
   const std::size_t threshold = huge_block_threshold / sizeof(double);
-  for (const std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{1000}, threshold - 1, threshold,
-                              threshold + 1, (std::size_t{5} << 20) / sizeof(double)}) {
+  const std::size_t pages = page_block_threshold / sizeof(double);
+  for (const std::size_t n :
+       {std::size_t{0}, std::size_t{1}, std::size_t{1000}, pages - 1, pages, pages + 1, threshold - 1,
+        threshold, threshold + 1, (std::size_t{5} << 20) / sizeof(double)}) {
     SCOPED_TRACE(n);
     HugeVector<double> v(n);
     if (n * sizeof(double) >= huge_block_threshold) {  // a huge block, in every build
@@ -81,6 +83,65 @@ TEST(HugeBlocks, TheCacheStaysWithinItsBound) {
   many.clear();
   EXPECT_LE(cached_huge_block_bytes(), huge_block_cache_bytes);
   EXPECT_GT(cached_huge_block_bytes(), huge_block_cache_bytes / 2);
+}
+
+TEST(HugeBlocks, AFreedPageBlockServesTheNextArrayOfItsSize) {
+  if (!huge_blocks_mapped())
+    GTEST_SKIP() << "blocks from operator new in this build (sanitizer or not Linux)";
+  release_huge_block_cache();
+  const std::size_t n = (std::size_t{40} << 10) / sizeof(double);  // 40 KiB: ten pages
+  const double* first;
+  {
+    HugeVector<double> v(n, 1.0);
+    first = v.data();
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(first) % 4096, 0u);
+  }
+  EXPECT_EQ(cached_huge_block_bytes(), std::size_t{40} << 10);
+  {
+    HugeVector<double> again(n - 100, 2.0);  // a little smaller: the same block serves
+    EXPECT_EQ(again.data(), first);
+    EXPECT_EQ(cached_huge_block_bytes(), 0u);
+    HugeVector<double> small(100);  // below page_block_threshold: malloc's, nothing cached after
+    EXPECT_NE(small.data(), first);
+  }
+  EXPECT_EQ(cached_huge_block_bytes(), std::size_t{40} << 10);
+  {
+    HugeVector<double> larger(3 * n);  // more than twice: not the cached block
+    EXPECT_NE(larger.data(), first);
+  }
+  EXPECT_EQ(cached_huge_block_bytes(), std::size_t{160} << 10);
+  release_huge_block_cache();
+}
+
+TEST(HugeBlocks, TheBlocksKeptLongestMakeRoomForNewOnes) {
+  if (!huge_blocks_mapped())
+    GTEST_SKIP() << "blocks from operator new in this build (sanitizer or not Linux)";
+  release_huge_block_cache();
+  {
+    // The cache full of 4 MiB blocks (of an earlier, larger model, say).
+    std::vector<HugeVector<std::uint8_t>> old;
+    for (std::size_t k = 0; k < huge_block_cache_bytes / (std::size_t{4} << 20); ++k)
+      old.emplace_back(std::size_t{3} << 20);
+  }
+  EXPECT_EQ(cached_huge_block_bytes(), huge_block_cache_bytes);
+  const void* first;
+  {
+    HugeVector<std::uint8_t> other(std::size_t{9} << 20);  // no cached block serves: mapped anew
+    first = other.data();
+  }
+  // Three of the oldest went back to make room for its five huge pages.
+  EXPECT_EQ(cached_huge_block_bytes(),
+            huge_block_cache_bytes - (std::size_t{12} << 20) + (std::size_t{10} << 20));
+  HugeVector<std::uint8_t> again(std::size_t{9} << 20);  // kept, in place of the oldest
+  EXPECT_EQ(again.data(), first);
+  // And no more than huge_block_cache_count blocks, however small.
+  release_huge_block_cache();
+  {
+    std::vector<HugeVector<std::uint8_t>> many;
+    for (std::size_t k = 0; k < huge_block_cache_count + 50; ++k) many.emplace_back(page_block_threshold);
+  }
+  EXPECT_EQ(cached_huge_block_bytes(), huge_block_cache_count * page_block_threshold);
+  release_huge_block_cache();
 }
 
 TEST(HugeBlocks, ReleasingTheWorkingMemoryEmptiesTheCache) {

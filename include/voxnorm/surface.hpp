@@ -5,7 +5,6 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -43,12 +42,16 @@ class Surface {
   std::size_t cavity_cells() const { return cavity_cells_; }
 
  private:
+  // Frees the labels (from the library's working blocks, as its estimators' arrays).
   struct Free {
-    void operator()(std::uint8_t* p) const noexcept { std::free(p); }
+    std::size_t bytes = 0;
+    void operator()(std::uint8_t* p) const noexcept;
   };
+  static std::unique_ptr<std::uint8_t[], Free> labels_array(std::size_t cells);
   // Index of section cell (x, y, z) in the padded grid, x fastest; −1 to n are valid.
   std::size_t index(int x, int y, int z) const {
-    return static_cast<std::size_t>(x + 1) + row_ * static_cast<std::size_t>(y + 1) + slice_ * static_cast<std::size_t>(z + 1);
+    return static_cast<std::size_t>(x + 1) + row_ * static_cast<std::size_t>(y + 1) +
+           slice_ * static_cast<std::size_t>(z + 1);
   }
 
   int nx_, ny_, nz_;

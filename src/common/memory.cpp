@@ -1,6 +1,8 @@
-// The huge blocks of memory.hpp: mapped in whole 2 MiB pages and kept for reuse.
+// The huge and page blocks of memory.hpp: mapped in whole 2 MiB (or 4 KiB) pages and kept for
+// reuse.
 #include "common/memory.hpp"
 
+#include <algorithm>
 #include <mutex>
 #include <new>
 #include <vector>
@@ -31,6 +33,8 @@ void* allocate_huge_block(std::size_t bytes) {
 void free_huge_block(void* p, std::size_t) noexcept {
   ::operator delete (p, std::align_val_t{huge_page_bytes});
 }
+void* allocate_page_block(std::size_t bytes) { return ::operator new(bytes); }
+void free_page_block(void* p, std::size_t) noexcept { ::operator delete(p); }
 std::size_t cached_huge_block_bytes() { return 0; }
 bool huge_blocks_mapped() { return false; }
 void release_huge_block_cache() noexcept {}
@@ -39,13 +43,16 @@ void release_huge_block_cache() noexcept {}
 
 namespace {
 
+constexpr std::size_t page_bytes = std::size_t{4} << 10;
+
 struct Block {
   void* p;
-  std::size_t bytes;  // whole huge pages
+  std::size_t bytes;  // whole pages of its kind
+  bool huge;
 };
 
 // The blocks handed out (each with its size, which the caller's byte count need not round to:
-// a cached block may be larger) and those kept for reuse.
+// a cached block may be larger) and those kept for reuse, oldest first.
 struct Blocks {
   std::mutex mutex;
   std::vector<Block> live, cached;
@@ -71,52 +78,77 @@ void* map_huge(std::size_t bytes) {
   return reinterpret_cast<void*>(begin);
 }
 
-}  // namespace
+void* map_pages(std::size_t bytes) {
+  void* const map = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (map == MAP_FAILED) throw std::bad_alloc();
+  return map;
+}
 
-void* allocate_huge_block(std::size_t bytes) {
+void* take_block(std::size_t bytes, bool huge) {
+  const std::size_t unit = huge ? huge_page_bytes : page_bytes;
   if (bytes > SIZE_MAX - 2 * huge_page_bytes) throw std::bad_alloc();
-  const std::size_t rounded = (bytes + huge_page_bytes - 1) / huge_page_bytes * huge_page_bytes;
+  const std::size_t rounded = (std::max<std::size_t>(bytes, 1) + unit - 1) / unit * unit;
   Blocks& all = blocks();
   std::lock_guard<std::mutex> lock(all.mutex);
   all.live.reserve(all.live.size() + 1);  // so that recording the block below cannot throw
-  // The smallest cached block that serves, if one is at most twice the size.
+  // The smallest cached block of the kind that serves, if one is at most twice the size.
   std::size_t best = all.cached.size();
-  for (std::size_t k = 0; k < all.cached.size(); ++k)
-    if (all.cached[k].bytes >= rounded && all.cached[k].bytes <= 2 * rounded &&
-        (best == all.cached.size() || all.cached[k].bytes < all.cached[best].bytes))
+  for (std::size_t k = 0; k < all.cached.size(); ++k) {
+    const Block& b = all.cached[k];
+    if (b.huge == huge && b.bytes >= rounded && b.bytes <= 2 * rounded &&
+        (best == all.cached.size() || b.bytes < all.cached[best].bytes))
       best = k;
+  }
   Block block;
   if (best < all.cached.size()) {
     block = all.cached[best];
     all.cached.erase(all.cached.begin() + static_cast<std::ptrdiff_t>(best));
     all.cached_bytes -= block.bytes;
   } else {
-    block = {map_huge(rounded), rounded};
+    block = {huge ? map_huge(rounded) : map_pages(rounded), rounded, huge};
   }
   all.live.push_back(block);
   return block.p;
 }
 
-void free_huge_block(void* p, std::size_t) noexcept {
+void give_back(void* p) noexcept {
   if (!p) return;
   Blocks& all = blocks();
   std::lock_guard<std::mutex> lock(all.mutex);
-  std::size_t k = 0;
-  while (k < all.live.size() && all.live[k].p != p) ++k;
-  if (k == all.live.size()) return;  // not ours: cannot happen
-  const Block block = all.live[k];
-  all.live[k] = all.live.back();
+  std::size_t k = all.live.size();
+  while (k > 0 && all.live[k - 1].p != p) --k;  // the latest first: arrays die young
+  if (k == 0) return;                           // not ours: cannot happen
+  const Block block = all.live[k - 1];
+  all.live[k - 1] = all.live.back();
   all.live.pop_back();
-  if (all.cached_bytes + block.bytes <= huge_block_cache_bytes) {
-    try {
-      all.cached.push_back(block);
-      all.cached_bytes += block.bytes;
-      return;
-    } catch (...) {  // no room to remember it: give it back
-    }
+  if (block.bytes > huge_block_cache_bytes) {
+    munmap(block.p, block.bytes);
+    return;
   }
-  munmap(block.p, block.bytes);
+  // Room for it: the blocks kept longest go back first (what an earlier, different model left).
+  std::size_t evicted = 0, freed = 0;
+  while (evicted < all.cached.size() && (all.cached_bytes - freed + block.bytes > huge_block_cache_bytes ||
+                                         all.cached.size() - evicted >= huge_block_cache_count)) {
+    munmap(all.cached[evicted].p, all.cached[evicted].bytes);
+    freed += all.cached[evicted].bytes;
+    ++evicted;
+  }
+  all.cached.erase(all.cached.begin(), all.cached.begin() + static_cast<std::ptrdiff_t>(evicted));
+  all.cached_bytes -= freed;
+  try {
+    all.cached.push_back(block);
+    all.cached_bytes += block.bytes;
+  } catch (...) {  // no room to remember it: give it back
+    munmap(block.p, block.bytes);
+  }
 }
+
+}  // namespace
+
+void* allocate_huge_block(std::size_t bytes) { return take_block(bytes, true); }
+void free_huge_block(void* p, std::size_t) noexcept { give_back(p); }
+void* allocate_page_block(std::size_t bytes) { return take_block(bytes, false); }
+void free_page_block(void* p, std::size_t) noexcept { give_back(p); }
 
 bool huge_blocks_mapped() { return true; }
 

@@ -44,32 +44,6 @@ std::vector<T> advised_vector(std::size_t count) {
   return v;
 }
 
-struct FreeDeleter {
-  void operator()(void* p) const noexcept { std::free(p); }
-};
-
-// An uninitialised array of trivial T (free()d): from 2 MiB on, 2 MiB-aligned and advised for
-// huge pages; below, plain malloc memory.
-template <typename T>
-using LargeArray = std::unique_ptr<T[], FreeDeleter>;
-
-template <typename T>
-LargeArray<T> allocate_large(std::size_t count) {
-  static_assert(std::is_trivially_copyable_v<T> && std::is_trivially_destructible_v<T>);
-  if (count > (SIZE_MAX - huge_page_bytes) / sizeof(T)) throw std::bad_alloc();
-  const std::size_t bytes = count * sizeof(T);
-  void* p = nullptr;
-  if (bytes >= huge_page_bytes) {
-    const std::size_t rounded = (bytes + huge_page_bytes - 1) / huge_page_bytes * huge_page_bytes;
-    p = std::aligned_alloc(huge_page_bytes, rounded);
-    if (p) advise_huge_pages(p, rounded);  // the last page too
-  } else {
-    p = std::malloc(std::max<std::size_t>(bytes, 1));
-  }
-  if (!p) throw std::bad_alloc();
-  return LargeArray<T>(static_cast<T*>(p));
-}
-
 // Blocks of huge_block_threshold bytes and more for HugeVector (below): whole 2 MiB pages
 // advised for transparent huge pages and, on Linux, mapped by the library itself rather than
 // taken from malloc. A call of `default` on a Kirov-size model allocates a few MB of per-voxel
@@ -79,28 +53,43 @@ LargeArray<T> allocate_large(std::size_t count) {
 // each on the project's virtual machine (session 17: 4 MiB of fresh 4 KiB pages took 15.6 ms
 // to touch, of huge pages 0.23 ms), and 37,000–58,000 on the 10⁶-voxel sphere. A freed block is
 // kept for the next call (a block at least as large and at most twice as large serves), up to
-// huge_block_cache_bytes in all; beyond that it goes back to the system. In builds with
-// AddressSanitizer the blocks come from operator new (on 2 MiB boundaries still), so that it
-// still sees every array.
+// huge_block_cache_bytes and huge_block_cache_count in all; beyond that the blocks kept longest go
+// back to the system (until session 18 the block freed last did). In
+// builds with AddressSanitizer the blocks come from operator new (on 2 MiB boundaries still),
+// so that it still sees every array.
 inline constexpr std::size_t huge_block_threshold = std::size_t{256} << 10;
 inline constexpr std::size_t huge_block_cache_bytes = std::size_t{64} << 20;
-void* allocate_huge_block(std::size_t bytes);  // throws std::bad_alloc
+inline constexpr std::size_t huge_block_cache_count = 256;  // at most this many kept (each call scans them)
+void* allocate_huge_block(std::size_t bytes);               // throws std::bad_alloc
 void free_huge_block(void* p, std::size_t bytes) noexcept;
-// The bytes kept for reuse now, and whether the blocks are mapped here at all (not with
-// AddressSanitizer, nor off Linux); for tests.
+// Blocks from page_block_threshold to huge_block_threshold bytes: whole 4 KiB pages, mapped and
+// kept for reuse in the same way (and in the same bound), without the huge-page advice. After
+// session 17 these sizes still came from malloc, and on a Kirov-size model (11,000–12,000 shell
+// voxels, so 50–280 KiB per-voxel arrays) they were most of the page faults left: 250–310 a
+// call of `default` in-process (session 18, vengi_cc and ta_omcv, 7.7 µs each on that machine,
+// so 2 ms of a 10–17 ms call). Smaller arrays stay with malloc, whose heap keeps them.
+inline constexpr std::size_t page_block_threshold = std::size_t{16} << 10;
+void* allocate_page_block(std::size_t bytes);  // throws std::bad_alloc
+void free_page_block(void* p, std::size_t bytes) noexcept;
+// The bytes kept for reuse now (both kinds), and whether the blocks are mapped here at all (not
+// with AddressSanitizer, nor off Linux); for tests.
 std::size_t cached_huge_block_bytes();
 bool huge_blocks_mapped();
 // Gives the cached blocks back to the system.
 void release_huge_block_cache() noexcept;
 
-// `bytes` from allocate_huge_block from huge_block_threshold on, else from operator new; and
-// freeing them (with the same count).
+// `bytes` from allocate_huge_block from huge_block_threshold on, from allocate_page_block from
+// page_block_threshold on, else from operator new; and freeing them (with the same count).
 inline void* allocate_working(std::size_t bytes) {
-  return bytes >= huge_block_threshold ? allocate_huge_block(bytes) : ::operator new(bytes);
+  if (bytes >= huge_block_threshold) return allocate_huge_block(bytes);
+  if (bytes >= page_block_threshold) return allocate_page_block(bytes);
+  return ::operator new(bytes);
 }
 inline void free_working(void* p, std::size_t bytes) noexcept {
   if (bytes >= huge_block_threshold) {
     free_huge_block(p, bytes);
+  } else if (bytes >= page_block_threshold) {
+    free_page_block(p, bytes);
   } else {
     ::operator delete(p);
   }

@@ -366,17 +366,23 @@ void Estimator::estimate_all(std::span<const std::array<int, 3>> voxels, Vec3* n
 
 namespace {
 
+// A vector of `count` value-initialised normals: advised for huge pages for the caller's
+// std::vector, from the working blocks for HugeVector.
+template <typename Normals>
+Normals normal_vector(std::size_t count) {
+  if constexpr (std::is_same_v<Normals, std::vector<Vec3>>) {
+    return detail::advised_vector<Vec3>(count);
+  } else {
+    return Normals(count);
+  }
+}
+
 // Normals: std::vector<Vec3> for the caller, HugeVector<Vec3> inside `default`.
 template <typename Normals = std::vector<Vec3>>
 Normals estimate_each(const Surface& surface, std::span<const std::array<int, 3>> voxels,
                       const NormalOptions& options,
                       detail::HugeVector<detail::FirstEstimate>* estimates = nullptr) {
-  Normals normals;
-  if constexpr (std::is_same_v<Normals, std::vector<Vec3>>) {
-    normals = detail::advised_vector<Vec3>(voxels.size());
-  } else {
-    normals.resize(voxels.size());
-  }
+  Normals normals = normal_vector<Normals>(voxels.size());
   if (estimates) estimates->assign(voxels.size(), detail::FirstEstimate{});
   const std::unique_ptr<detail::Estimator> estimator = detail::make_estimator(surface, options, voxels);
   estimator->estimate_all(voxels, normals.data(), estimates ? estimates->data() : nullptr, options.threads);
@@ -384,9 +390,11 @@ Normals estimate_each(const Surface& surface, std::span<const std::array<int, 3>
 }
 
 // `default`: its moment estimates at every shell voxel (and at the requested voxels off the
-// shell), then the feature-preserving smoothing among shell voxels (smoothing.cpp).
-std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::array<int, 3>> voxels,
-                                   const NormalOptions& options) {
+// shell), then the feature-preserving smoothing among shell voxels (smoothing.cpp). Normals as
+// estimate_each's.
+template <typename Normals = std::vector<Vec3>>
+Normals estimate_default(const Surface& surface, std::span<const std::array<int, 3>> voxels,
+                         const NormalOptions& options) {
   const detail::ShellRows rows(surface);
   const auto& shell = surface.shell();
   // The first estimates cover the whole shell (the smoothing reads every neighbour's) and any
@@ -431,8 +439,8 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
     }
   });
   // Every shell voxel is smoothed (the plane refit below reads its neighbours' smoothed normals).
-  std::vector<Vec3> smoothed_shell = detail::advised_vector<Vec3>(shell.size());  // returned if whole_shell
-  detail::HugeVector<char> near_edge(shell.size(), 0);  // a sharp edge in the smoothing ball
+  Normals smoothed_shell = normal_vector<Normals>(shell.size());  // returned if whole_shell
+  detail::HugeVector<char> near_edge(shell.size(), 0);            // a sharp edge in the smoothing ball
   detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::FaceSums face;
     detail::FeatureSmoothing::RowCache cache;  // the voxels of a chunk in shell order: row by row
@@ -461,7 +469,7 @@ std::vector<Vec3> estimate_default(const Surface& surface, std::span<const std::
   for (std::size_t k = 0; k < shell.size(); ++k) left_alone[k] |= near_edge[k];
   detail::refit_near_axis_quadrics(rows, smoothed_shell, options.radius, options.threads, &left_alone);
   if (whole_shell) return smoothed_shell;
-  std::vector<Vec3> normals = detail::advised_vector<Vec3>(voxels.size());
+  Normals normals = normal_vector<Normals>(voxels.size());
   for (std::size_t i = 0; i < voxels.size(); ++i) {
     const auto k = static_cast<std::size_t>(where[i]);
     normals[i] = k < shell.size() ? smoothed_shell[k] : first[k];
@@ -496,8 +504,9 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
   // order (the same lists whatever the thread count).
   VoxelGrid& grid = section.grid;
   const int nx = grid.nx(), ny = grid.ny(), nz = grid.nz();
+  using VoxelList = detail::HugeVector<std::array<int, 3>>;  // in page or huge blocks: no fresh pages
   struct Part {
-    std::vector<std::array<int, 3>> targets, keep;
+    VoxelList targets, keep;
     std::size_t voxels = 0;
   };
   std::vector<Part> parts(static_cast<std::size_t>(nz));  // indexed by the block's first slice
@@ -540,13 +549,12 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
   std::size_t target_count = 0, keep_count = 0;
   for (const Part& p : parts)
     target_count += p.targets.size(), keep_count += p.keep.size(), stats.voxels += p.voxels;
-  std::vector<std::array<int, 3>> targets, keep;
+  VoxelList targets, keep;
   if (!parts.empty() && parts[0].targets.size() == target_count && parts[0].keep.size() == keep_count) {
     targets = std::move(parts[0].targets);  // one block
     keep = std::move(parts[0].keep);
   } else {
     targets.reserve(target_count);
-    detail::advise_huge_pages(targets.data(), target_count * sizeof(targets[0]));
     keep.reserve(keep_count);
     for (Part& p : parts) {
       targets.insert(targets.end(), p.targets.begin(), p.targets.end());
@@ -560,10 +568,10 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
   // per-voxel estimates, so it goes through estimate_normals (exactly what `eval` measures); the
   // single-pass methods estimate and snap in one pass, without a vector of normals.
   std::atomic<std::size_t> changed{0};
-  std::vector<Vec3> estimated;
+  detail::HugeVector<Vec3> estimated;
   std::unique_ptr<detail::Estimator> estimator;
   if (options.method == NormalMethod::best) {
-    estimated = estimate_normals(surface, targets, options);
+    estimated = estimate_default<detail::HugeVector<Vec3>>(surface, targets, options);  // as estimate_normals
   } else {
     estimator = detail::make_estimator(surface, options, targets);
   }

@@ -179,13 +179,20 @@ void for_each_hit(const std::uint8_t* hit, std::size_t n, Take take) {
 
 }  // namespace
 
+void Surface::Free::operator()(std::uint8_t* p) const noexcept { detail::free_working(p, bytes); }
+
+std::unique_ptr<std::uint8_t[], Surface::Free> Surface::labels_array(std::size_t cells) {
+  const std::size_t bytes = std::max<std::size_t>(cells, 1);
+  return {static_cast<std::uint8_t*>(detail::allocate_working(bytes)), Free{bytes}};
+}
+
 Surface::Surface(const VoxelGrid& grid, ShellPolicy policy, unsigned threads)
     : nx_(grid.nx()),
       ny_(grid.ny()),
       nz_(grid.nz()),
       row_(static_cast<std::size_t>(nx_) + 2),
       slice_(row_ * (static_cast<std::size_t>(ny_) + 2)),
-      labels_(detail::allocate_large<std::uint8_t>(slice_ * (static_cast<std::size_t>(nz_) + 2)).release()) {
+      labels_(labels_array(slice_ * (static_cast<std::size_t>(nz_) + 2))) {
   const std::size_t px = row_, py = static_cast<std::size_t>(ny_) + 2, pz = static_cast<std::size_t>(nz_) + 2;
   const std::size_t nx = static_cast<std::size_t>(nx_), ny = static_cast<std::size_t>(ny_);
   std::uint8_t* const cells = labels_.get();
@@ -199,7 +206,7 @@ Surface::Surface(const VoxelGrid& grid, ShellPolicy policy, unsigned threads)
     std::uint32_t solids = 0, gaps = 0;
     std::uint32_t begin = 0, end = 0;  // padded x of the first solid voxel and past the last
   };
-  std::vector<RowInfo> rows(ny * static_cast<std::size_t>(nz_));
+  detail::HugeVector<RowInfo> rows(ny * static_cast<std::size_t>(nz_));
   // Passes this cheap split only from some 2·10⁵ cells per thread: below, waking a thread and
   // moving the rows between caches cost more than they save.
   auto slices_per_thread = [&](std::size_t cells_per_thread) { return std::max<std::size_t>(1, cells_per_thread / slice_); };
@@ -267,11 +274,11 @@ Surface::Surface(const VoxelGrid& grid, ShellPolicy policy, unsigned threads)
   // z ± 1 for shell26; the 4 face rows for face) is outside at padded x.
   // A block's x positions, row after row; the rows' counts are in row_shell.
   struct Part {
-    std::vector<std::uint32_t> xs;
+    detail::HugeVector<std::uint32_t> xs;
     std::size_t end = 0;  // past the block's last slice
   };
   std::vector<Part> parts(static_cast<std::size_t>(nz_));  // by first slice of a block
-  std::vector<std::uint32_t> row_shell(ny * static_cast<std::size_t>(nz_), 0);
+  detail::HugeVector<std::uint32_t> row_shell(ny * static_cast<std::size_t>(nz_), 0);
   detail::parallel_for(static_cast<std::size_t>(nz_), threads, slices_per_thread(1 << 18), [&](std::size_t begin, std::size_t end) {
     if (begin >= end) return;
     Part& part = parts[begin];

@@ -113,6 +113,30 @@ TEST(HugeBlocks, AFreedPageBlockServesTheNextArrayOfItsSize) {
   release_huge_block_cache();
 }
 
+TEST(HugeBlocks, PageBlocksCanComeFromMalloc) {
+  if (!huge_blocks_mapped())
+    GTEST_SKIP() << "blocks from operator new in this build (sanitizer or not Linux)";
+  release_huge_block_cache();
+  const std::size_t n = (std::size_t{40} << 10) / sizeof(double);
+  auto mapped = std::make_unique<HugeVector<double>>(n, 1.0);  // before the switch: a mapped block
+  small_working_arrays_from_malloc(true);
+  {
+    HugeVector<double> from_malloc(n, 2.0);
+    EXPECT_EQ(from_malloc[n - 1], 2.0);
+  }
+  EXPECT_EQ(cached_huge_block_bytes(), 0u);  // freed to malloc, not kept
+  mapped.reset();                            // freed where it came from: kept
+  EXPECT_EQ(cached_huge_block_bytes(), std::size_t{40} << 10);
+  {
+    HugeVector<double> huge((std::size_t{1} << 20) / sizeof(double));  // huge blocks as before
+  }
+  EXPECT_EQ(cached_huge_block_bytes(), (std::size_t{40} << 10) + (std::size_t{2} << 20));
+  small_working_arrays_from_malloc(false);
+  HugeVector<double> again(n);
+  EXPECT_EQ(cached_huge_block_bytes(), std::size_t{2} << 20);  // the kept page block serves again
+  release_huge_block_cache();
+}
+
 TEST(HugeBlocks, TheBlocksKeptLongestMakeRoomForNewOnes) {
   if (!huge_blocks_mapped())
     GTEST_SKIP() << "blocks from operator new in this build (sanitizer or not Linux)";

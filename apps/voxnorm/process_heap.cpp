@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <cstdlib>
 
+#include "voxnorm/normals.hpp"
+
 #if defined(__GLIBC__) && defined(__linux__)
 #include <malloc.h>
 #include <sys/mman.h>
@@ -48,6 +50,10 @@ void prepare_process_heap() {
   // writes its header, on a page already in use, and the top's, at `first`). A block of n bytes
   // takes n + 16 rounded up to 16, with its 16-byte header in front.
   filler = std::malloc(first - top - 2 * sizeof(std::size_t));
+  // Now this heap serves the library's working arrays below 256 KiB better than its own mappings
+  // of 4 KiB pages, which a new process would touch fresh (voxnorm::small_working_arrays_from_malloc;
+  // session 18: ta_omcv 24.7 ms a process before the library had them, 25.5 ms with them).
+  if (filler) voxnorm::small_working_arrays_from_malloc(true);
 #endif
 }
 

@@ -79,4 +79,12 @@ SectionNormalStats recompute_section_normals(Section& section, const NormalTable
 // ends.
 void release_working_memory() noexcept;
 
+// The working arrays from 16 KiB to 256 KiB come, by default, from the library's own cached
+// mappings of 4 KiB pages (as the larger ones from huge pages), so that the next call touches
+// no fresh page for them either. A program that lays out its heap for that itself (the CLI backs
+// its heap with huge pages and keeps what is freed there) can have them from malloc instead,
+// where a new process's first call faults less. May be called at any time; blocks already
+// handed out are freed where they came from.
+void small_working_arrays_from_malloc(bool from_malloc) noexcept;
+
 }  // namespace voxnorm

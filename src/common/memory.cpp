@@ -3,6 +3,7 @@
 #include "common/memory.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <mutex>
 #include <new>
 #include <vector>
@@ -35,6 +36,7 @@ void free_huge_block(void* p, std::size_t) noexcept {
 }
 void* allocate_page_block(std::size_t bytes) { return ::operator new(bytes); }
 void free_page_block(void* p, std::size_t) noexcept { ::operator delete(p); }
+void set_page_blocks_from_malloc(bool) noexcept {}
 std::size_t cached_huge_block_bytes() { return 0; }
 bool huge_blocks_mapped() { return false; }
 void release_huge_block_cache() noexcept {}
@@ -111,19 +113,22 @@ void* take_block(std::size_t bytes, bool huge) {
   return block.p;
 }
 
-void give_back(void* p) noexcept {
-  if (!p) return;
+std::atomic<bool> page_blocks_from_malloc{false};
+
+// False where p is not a block handed out here.
+bool give_back(void* p) noexcept {
+  if (!p) return true;
   Blocks& all = blocks();
   std::lock_guard<std::mutex> lock(all.mutex);
   std::size_t k = all.live.size();
   while (k > 0 && all.live[k - 1].p != p) --k;  // the latest first: arrays die young
-  if (k == 0) return;                           // not ours: cannot happen
+  if (k == 0) return false;
   const Block block = all.live[k - 1];
   all.live[k - 1] = all.live.back();
   all.live.pop_back();
   if (block.bytes > huge_block_cache_bytes) {
     munmap(block.p, block.bytes);
-    return;
+    return true;
   }
   // Room for it: the blocks kept longest go back first (what an earlier, different model left).
   std::size_t evicted = 0, freed = 0;
@@ -141,14 +146,23 @@ void give_back(void* p) noexcept {
   } catch (...) {  // no room to remember it: give it back
     munmap(block.p, block.bytes);
   }
+  return true;
 }
 
 }  // namespace
 
 void* allocate_huge_block(std::size_t bytes) { return take_block(bytes, true); }
 void free_huge_block(void* p, std::size_t) noexcept { give_back(p); }
-void* allocate_page_block(std::size_t bytes) { return take_block(bytes, false); }
-void free_page_block(void* p, std::size_t) noexcept { give_back(p); }
+void* allocate_page_block(std::size_t bytes) {
+  if (page_blocks_from_malloc.load(std::memory_order_relaxed)) return ::operator new(bytes);
+  return take_block(bytes, false);
+}
+void free_page_block(void* p, std::size_t) noexcept {
+  if (!give_back(p)) ::operator delete(p);  // from operator new (set_page_blocks_from_malloc)
+}
+void set_page_blocks_from_malloc(bool from_malloc) noexcept {
+  page_blocks_from_malloc.store(from_malloc, std::memory_order_relaxed);
+}
 
 bool huge_blocks_mapped() { return true; }
 

@@ -69,8 +69,11 @@ void free_huge_block(void* p, std::size_t bytes) noexcept;
 // call of `default` in-process (session 18, vengi_cc and ta_omcv, 7.7 µs each on that machine,
 // so 2 ms of a 10–17 ms call). Smaller arrays stay with malloc, whose heap keeps them.
 inline constexpr std::size_t page_block_threshold = std::size_t{16} << 10;
+// With set_page_blocks_from_malloc(true) (voxnorm::small_working_arrays_from_malloc), new page
+// blocks come from operator new instead; free_page_block frees either kind.
 void* allocate_page_block(std::size_t bytes);  // throws std::bad_alloc
 void free_page_block(void* p, std::size_t bytes) noexcept;
+void set_page_blocks_from_malloc(bool from_malloc) noexcept;
 // The bytes kept for reuse now (both kinds), and whether the blocks are mapped here at all (not
 // with AddressSanitizer, nor off Linux); for tests.
 std::size_t cached_huge_block_bytes();

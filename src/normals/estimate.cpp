@@ -487,6 +487,10 @@ std::vector<Vec3> estimate_normals(const Surface& surface, std::span<const std::
 
 void release_working_memory() noexcept { detail::release_huge_block_cache(); }
 
+void small_working_arrays_from_malloc(bool from_malloc) noexcept {
+  detail::set_page_blocks_from_malloc(from_malloc);
+}
+
 SectionNormalStats recompute_section_normals(Section& section, const NormalTable& table,
                                              const NormalOptions& options, bool only_missing) {
   SectionNormalStats stats;

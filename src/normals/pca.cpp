@@ -30,15 +30,25 @@ class PcaEstimator : public Estimator {
       fft_.emplace(surface, radius, exposed, voxels, threads);
     }
     if (!rows_.usable()) return;  // a ball beyond one window: cell by cell
+    // The face-exposed voxels are shell voxels (an outside face neighbour is one of the 26), so
+    // only the shell is tested (until session 18 every cell of the grid: on the 10⁶-voxel sphere
+    // 15.6 million cells, 220 ms, and slower on two threads than on one). Each row's voxels are
+    // set by one thread (a byte holds eight cells of a row): a chunk leaves the row it starts in
+    // to the chunk before, and finishes the row it ends in.
     exposed_ = BitRows(surface.nx(), static_cast<std::size_t>(surface.ny()) * surface.nz());
-    parallel_for(static_cast<std::size_t>(surface.ny()) * surface.nz(), threads, 64,
-                 [&](std::size_t begin, std::size_t end) {
-                   for (std::size_t r = begin; r < end; ++r) {
-                     const int y = static_cast<int>(r % surface.ny()), z = static_cast<int>(r / surface.ny());
-                     for (int x = 0; x < surface.nx(); ++x)
-                       if (face_exposed(x, y, z)) exposed_.set(r, x);
-                   }
-                 });
+    const auto& shell = surface.shell();
+    auto same_row = [&](std::size_t a, std::size_t b) {
+      return shell[a][1] == shell[b][1] && shell[a][2] == shell[b][2];
+    };
+    parallel_for(shell.size(), threads, 4096, [&](std::size_t begin, std::size_t end) {
+      while (begin > 0 && begin < end && same_row(begin - 1, begin)) ++begin;
+      while (end > begin && end < shell.size() && same_row(end - 1, end)) ++end;
+      for (std::size_t i = begin; i < end; ++i) {
+        const auto& p = shell[i];
+        if (face_exposed(p[0], p[1], p[2]))
+          exposed_.set(static_cast<std::size_t>(p[1]) + static_cast<std::size_t>(surface.ny()) * p[2], p[0]);
+      }
+    });
   }
 
   Vec3 normal_at(int x, int y, int z, Scratch& scratch) const override {

@@ -15,6 +15,7 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -355,13 +356,17 @@ int main(int argc, char** argv) {
             {stem, normal_method_name(m), r, 2, in_child(compute(*model, m, r, 2), quick ? 1 : 3, timeout)});
       }
   }
+  // Every method on the spheres too (until session 18 `default` alone), at the default radius.
   for (double surface : {1e3, 1e4, 1e5, 1e6}) {
     const std::string name = "sphere " + fmt("%.0e", surface);
-    if (!wanted(name, "default")) continue;
-    const Model sphere = sphere_model(surface);
-    for (unsigned threads : {1u, 2u})
-      report({name, "default", 3.54, threads,
-              in_child(compute(sphere, NormalMethod::best, 3.54, threads), quick ? 1 : 3, timeout)});
+    std::optional<Model> sphere;
+    for (NormalMethod m : all_normal_methods()) {
+      if (!wanted(name, normal_method_name(m))) continue;
+      if (!sphere) sphere = sphere_model(surface);
+      for (unsigned threads : {1u, 2u})
+        report({name, normal_method_name(m), 3.54, threads,
+                in_child(compute(*sphere, m, 3.54, threads), quick ? 1 : 3, timeout)});
+    }
   }
 
   // The target ratios: each measured as interleaved pairs in one process (paired_ratio), the

@@ -54,13 +54,14 @@ void register_all() {
   }
   for (double surface : {1e3, 1e4, 1e5, 1e6}) {
     auto model = std::make_shared<Model>(sphere_model(surface));
-    for (unsigned threads : {1u, 2u}) {
-      const std::string name = "sphere" + std::to_string(static_cast<long>(surface)) +
-                               "/default/r3.54/threads:" + std::to_string(threads);
-      benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& st) {
-        run_case(st, *model, NormalMethod::best, 3.54, threads);
-      })->Unit(benchmark::kMillisecond);
-    }
+    for (NormalMethod method : all_normal_methods())
+      for (unsigned threads : {1u, 2u}) {
+        const std::string name = "sphere" + std::to_string(static_cast<long>(surface)) + "/" +
+                                 normal_method_name(method) + "/r3.54/threads:" + std::to_string(threads);
+        benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& st) {
+          run_case(st, *model, method, 3.54, threads);
+        })->Unit(benchmark::kMillisecond);
+      }
   }
 }
 

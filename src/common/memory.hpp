@@ -65,9 +65,10 @@ void free_huge_block(void* p, std::size_t bytes) noexcept;
 // Blocks from page_block_threshold to huge_block_threshold bytes: whole 4 KiB pages, mapped and
 // kept for reuse in the same way (and in the same bound), without the huge-page advice. After
 // session 17 these sizes still came from malloc, and on a Kirov-size model (11,000–12,000 shell
-// voxels, so 50–280 KiB per-voxel arrays) they were most of the page faults left: 250–310 a
-// call of `default` in-process (session 18, vengi_cc and ta_omcv, 7.7 µs each on that machine,
-// so 2 ms of a 10–17 ms call). Smaller arrays stay with malloc, whose heap keeps them.
+// voxels: per-voxel arrays of 47–256 KiB) they were most of the page faults left: 150–310 a
+// call of `default` in-process (session 18, ta_omcv and vengi_cc on one and two threads; 7.7 µs
+// each on that machine, so 1–2 ms of a 9–17 ms call). Smaller arrays stay with malloc, whose
+// heap keeps them.
 inline constexpr std::size_t page_block_threshold = std::size_t{16} << 10;
 // With set_page_blocks_from_malloc(true) (voxnorm::small_working_arrays_from_malloc), new page
 // blocks come from operator new instead; free_page_block frees either kind.

@@ -191,6 +191,57 @@ TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
   EXPECT_GT(curvatures, 1000u);
 }
 
+// estimate.cpp smooths first and takes the lean off afterwards (take_off_lean), so that the
+// curvature of the lean fit can be read off the smoothed normals: the same numbers as smooth()
+// with correct_leans, bit for bit, in every way of smoothing (the walk from rows of 17 cells on).
+TEST(FeatureSmoothing, TakingOffTheLeanAfterwardsIsTheSame) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const VoxelGrid shapes[] = {
+      box(24, 4, 20),
+      digitize([](const Vec3& p) { return std::hypot(p[0] - 14.2, p[1] - 13.7, p[2] - 12.4) - 11; }, 29, 28,
+               26, [](int, int, int) { return std::uint8_t{1}; }),
+  };
+  std::size_t moved = 0, refits = 0;
+  for (const VoxelGrid& grid : shapes) {
+    const Surface surface(grid, ShellPolicy::shell26);
+    const detail::ShellRows rows(surface);
+    const std::vector<Vec3> normals =
+        estimate_normals(surface, surface.shell(), {.method = NormalMethod::gaussian});
+    std::vector<detail::FirstEstimate> estimates(normals.size());
+    for (std::size_t i = 0; i < normals.size(); ++i) {
+      estimates[i].lean = unit(rng) < 0.15 ? 0.0 : 1 + 2 * unit(rng);
+      estimates[i].curvature = 0.02 * surface.shell()[i][0] + 0.05 * unit(rng);
+    }
+    for (const double radius : {3.54, 4.0, 7.0, 8.5}) {
+      using Extensions = detail::FeatureSmoothing::Extensions;
+      for (const Extensions extensions : {Extensions::avx, Extensions::popcount, Extensions::none}) {
+        detail::FeatureSmoothing leaned(radius, detail::feature_angle_deg, extensions);
+        const detail::FeatureSmoothing plain(radius, detail::feature_angle_deg, extensions);
+        leaned.correct_leans(estimates);
+        detail::FeatureSmoothing::RowCache cache;
+        for (std::size_t i = 0; i < normals.size(); ++i) {
+          const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;
+          detail::FeatureSmoothing::FaceSums face;
+          const Vec3 unleaned = plain.smooth(rows, normals, i, disagreement, &face);
+          const Vec3 at_once = leaned.smooth(rows, normals, i, disagreement);
+          ASSERT_EQ(leaned.take_off_lean(rows, normals, i, disagreement, unleaned), at_once)
+              << radius << " " << i;
+          ASSERT_EQ(leaned.take_off_lean(rows, normals, i, disagreement, unleaned, &cache), at_once)
+              << radius << " " << i;
+          moved += !(at_once == unleaned);
+          if (!plain.near_edge(face)) continue;
+          ASSERT_EQ(detail::refit_to_face(detail::fit_face(face), at_once),
+                    detail::refit_to_face(face, at_once));
+          ++refits;
+        }
+      }
+    }
+  }
+  EXPECT_GT(moved, 1000u);
+  EXPECT_GT(refits, 1000u);
+}
+
 // The curvature of the lean fit, from the normals (here the true ones at the voxel centres): on a
 // sphere of radius R the centres' normals give 1/ρ, ρ their distance from the centre (about R − 1
 // to R; compared with 1/(R − 0.5)); on a cylinder half that; on a plane 0; and nothing where the ball reaches

@@ -424,36 +424,56 @@ Normals estimate_default(const Surface& surface, std::span<const std::array<int,
   // The smoothing ball is the same whatever the radius: the largest scale already averages over
   // r, and the smoothing only has to even out the voxel noise between neighbours.
   detail::FeatureSmoothing smoothing(detail::smoothing_radius, detail::feature_angle_deg);
-  // Each shell voxel's normal is smoothed and its lean toward the curvature's gradient taken off
-  // (FeatureSmoothing::correct_leans); then the voxels next to an edge are refitted to the plane
-  // of their own face.
-  smoothing.correct_leans(estimates);
-  // The curvature whose gradient is fitted: the normals' where the ball is one face (see
-  // FeatureSmoothing::normals_curvature). Only the voxels whose lean is taken off or used.
-  detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
-    detail::FeatureSmoothing::RowCache cache;
-    for (std::size_t k = begin; k < end; ++k) {
-      if (estimates[k].lean == 0) continue;
-      const double h = smoothing.normals_curvature(rows, first, k, &cache);
-      if (!std::isnan(h)) estimates[k].curvature = h;
-    }
-  });
+  // Each shell voxel's normal is smoothed, and the voxels next to an edge are refitted to their
+  // own face (its plane, or the line of an edge seen next to a corner). The curvature is then read
+  // off these normals, and the lean toward its gradient is taken off (correct_leans) every normal
+  // but those that took their face's plane, before the refit is applied again.
   // Every shell voxel is smoothed (the plane refit below reads its neighbours' smoothed normals).
   Normals smoothed_shell = normal_vector<Normals>(shell.size());  // returned if whole_shell
-  detail::HugeVector<char> near_edge(shell.size(), 0);            // a sharp edge in the smoothing ball
+  // Per shell voxel: 1 a sharp edge in its smoothing ball, 2 that and its face's plane taken.
+  detail::HugeVector<char> near_edge(shell.size(), 0);
+  detail::HugeVector<detail::FaceFit> face_fits(shell.size());  // where the refit is made
   detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::FaceSums face;
     detail::FeatureSmoothing::RowCache cache;  // the voxels of a chunk in shell order: row by row
     for (std::size_t k = begin; k < end; ++k) {
       const Vec3 smoothed = smoothing.smooth(rows, first, k, estimates[k].disagreement, &face, &cache);
+      smoothed_shell[k] = smoothed;
+      near_edge[k] = smoothing.near_edge(face);
       // Not refitted where the finest scale's normal was kept: its moments reach too little to
       // lean toward an edge, and on the rims of blades a voxel or two thick the face plane is
       // the blade's, not the rim's (with the refit there, the shared meshes' flips 78 → 91 for an
       // RA2 excess 5.32 → 5.29).
-      smoothed_shell[k] = smoothing.near_edge(face) && !estimates[k].finest
-                              ? detail::refit_to_face(face, smoothed)
-                              : smoothed;
-      near_edge[k] = smoothing.near_edge(face);
+      if (!near_edge[k] || estimates[k].finest) continue;
+      face_fits[k] = detail::fit_face(face);
+      smoothed_shell[k] = detail::refit_to_face(face_fits[k], smoothed);
+      if (face_fits[k].kind == detail::FaceFit::plane && !(smoothed_shell[k] == smoothed)) near_edge[k] = 2;
+    }
+  });
+  // The curvature whose gradient the lean fit takes: the smoothed normals' where the ball is one
+  // face (see FeatureSmoothing::normals_curvature), elsewhere the moments'. Only the voxels whose
+  // lean is taken off or used. Until session 19 it came from the first estimates, whose noise
+  // the lean fit then amplified: from the smoothed normals, spheres 0.78 → 0.72°, tori 1.26 →
+  // 1.24°, ellipsoids 1.17 → 1.14°, capsules 1.37 → 1.35°, superellipsoids 1.545 → 1.532° (RA2
+  // excess 0.302 → 0.300), bowls 1.52 → 1.50°, and alike on seeds 1–7 and at r = 1.7, 5 and 8;
+  // the meshes' RA2 excess 5.277 → 5.282 (held-out 7.317 → 7.322, 6.216 → 6.218), flips the same.
+  detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
+    detail::FeatureSmoothing::RowCache cache;
+    for (std::size_t k = begin; k < end; ++k) {
+      if (estimates[k].lean == 0) continue;
+      const double h = smoothing.normals_curvature(rows, smoothed_shell, k, &cache);
+      if (!std::isnan(h)) estimates[k].curvature = h;
+    }
+  });
+  smoothing.correct_leans(estimates);
+  detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
+    detail::FeatureSmoothing::RowCache cache;
+    for (std::size_t k = begin; k < end; ++k) {
+      if (estimates[k].lean == 0 || near_edge[k] == 2) continue;
+      const bool refitted = near_edge[k] && !estimates[k].finest;
+      const Vec3 smoothed =
+          smoothing.take_off_lean(rows, first, k, estimates[k].disagreement, smoothed_shell[k], &cache);
+      smoothed_shell[k] = refitted ? detail::refit_to_face(face_fits[k], smoothed) : smoothed;
     }
   });
   // Then the faces that are digital planes over a wide ball take their plane's normal, and near
@@ -466,7 +486,7 @@ Normals estimate_default(const Surface& surface, std::span<const std::array<int,
   // without it; most of its voxels in the band are next to edges, and their discs failed).
   detail::HugeVector<char> left_alone;
   detail::refit_to_digital_planes(rows, smoothed_shell, options.threads, &left_alone);
-  for (std::size_t k = 0; k < shell.size(); ++k) left_alone[k] |= near_edge[k];
+  for (std::size_t k = 0; k < shell.size(); ++k) left_alone[k] |= near_edge[k] != 0;
   detail::refit_near_axis_quadrics(rows, smoothed_shell, options.radius, options.threads, &left_alone);
   if (whole_shell) return smoothed_shell;
   Normals normals = normal_vector<Normals>(voxels.size());

@@ -208,6 +208,53 @@ double FeatureSmoothing::normals_curvature(const ShellRows& rows, std::span<cons
   return normals_curvature_walk(rows, normals, i);
 }
 
+template <bool Popcount>
+Vec3 FeatureSmoothing::lean_gathered(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
+                                     double lean, const Vec3& smoothed, RowCache* cache) const {
+  std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
+  const auto& p = rows.shell()[i];
+  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, Popcount>(rows, p, index, cell, cache)
+                                        : gather_neighbours<false, Popcount>(rows, p, index, cell, cache);
+  const Vec3& own = normals[i];
+  LeanSums sums;
+  for (std::size_t e = 0; e < n; ++e) {  // smooth_gathered's agreements and sums
+    const Vec3& other = normals[index[e]];
+    add_lean(sums, index[e], cell[e], own[0] * other[0] + own[1] * other[1] + own[2] * other[2]);
+  }
+  return lean_off(smoothed, own, sums, lean);
+}
+
+VOXNORM_POPCOUNT_TARGET Vec3 FeatureSmoothing::lean_popcount(const ShellRows& rows,
+                                                             std::span<const Vec3> normals, std::size_t i,
+                                                             double lean, const Vec3& smoothed,
+                                                             RowCache* cache) const {
+  return lean_gathered<true>(rows, normals, i, lean, smoothed, cache);
+}
+
+Vec3 FeatureSmoothing::lean_walk(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
+                                 double lean, const Vec3& smoothed) const {
+  const Vec3& own = normals[i];
+  LeanSums sums;
+  for_neighbours(rows, rows.shell()[i], [&](std::size_t j, std::size_t cell) {  // smooth_walk's
+    const Vec3& other = normals[j];
+    add_lean(sums, j, cell, own[0] * other[0] + own[1] * other[1] + own[2] * other[2]);
+  });
+  return lean_off(smoothed, own, sums, lean);
+}
+
+Vec3 FeatureSmoothing::take_off_lean(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
+                                     double disagreement, const Vec3& smoothed, RowCache* cache) const {
+  const double share = this->share(disagreement);
+  const double lean = share == 0 ? 0.0 : lean_of(i, share);  // smooth() leaves a share of 0 alone
+  if (lean == 0) return smoothed;
+  if (widest_run_ <= 16 && ball_cells_ <= gather_capacity) {
+    if (avx_) return lean_avx(rows, normals, i, lean, smoothed, cache);
+    return popcount_ ? lean_popcount(rows, normals, i, lean, smoothed, cache)
+                     : lean_gathered<false>(rows, normals, i, lean, smoothed, cache);
+  }
+  return lean_walk(rows, normals, i, lean, smoothed);
+}
+
 Vec3 FeatureSmoothing::smooth(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                               double disagreement, FaceSums* face, RowCache* cache) const {
   if (widest_run_ <= 16 && ball_cells_ <= gather_capacity) {
@@ -388,9 +435,9 @@ double FeatureSmoothing::curvature_gathered(const ShellRows& rows, std::span<con
 
 bool FeatureSmoothing::near_edge(const FaceSums& face) const { return face.smallest_dot < cos_edge_; }
 
-Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed) {
-  static const double cos_turn = std::cos(feature_max_turn_deg * M_PI / 180);
-  if (face.count < feature_min_line_voxels) return smoothed;
+FaceFit fit_face(const FeatureSmoothing::FaceSums& face) {
+  FaceFit fit;
+  if (face.count < feature_min_line_voxels) return fit;
   double mean[3];
   for (int a = 0; a < 3; ++a) mean[a] = face.mean[a] / face.total;
   std::array<double, 9> covariance;
@@ -400,24 +447,42 @@ Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed)
     covariance[3 * a + b] = covariance[3 * b + a] = face.second[k] / face.total - mean[a] * mean[b];
   }
   double smallest = 0, middle = 0;
-  Vec3 n = smallest_eigenvector(covariance, &smallest, &middle);
+  const Vec3 n = smallest_eigenvector(covariance, &smallest, &middle);
   const double trace = covariance[0] + covariance[4] + covariance[8], largest = trace - smallest - middle;
   // A plane needs centres spread in two directions (collinear ones leave it undefined).
   if (face.count >= feature_min_voxels && smallest <= feature_planarity * middle && middle > 1e-9 * largest) {
-    if (dot(n, smoothed) < 0) n = {-n[0], -n[1], -n[2]};
-    return dot(n, smoothed) >= cos_turn ? n : smoothed;
+    fit.kind = FaceFit::plane;
+    fit.direction = n;
+    return fit;
   }
-  if (!(middle <= feature_planarity * largest)) return smoothed;
+  if (!(middle <= feature_planarity * largest)) return fit;
   // The centres lie along a line (a sharp edge seen next to a corner, whose third face is in the
   // ball): no plane, but on a straight edge the normal is perpendicular to it. The line is C's
   // largest eigenvector, the smallest of trace·I − C (whose eigenvalues are the trace less C's).
   std::array<double, 9> reversed;
   for (int k = 0; k < 9; ++k) reversed[k] = (k % 4 == 0 ? trace : 0.0) - covariance[k];
-  const Vec3 line = smallest_eigenvector(reversed);
+  fit.kind = FaceFit::line;
+  fit.direction = smallest_eigenvector(reversed);
+  return fit;
+}
+
+Vec3 refit_to_face(const FaceFit& fit, const Vec3& smoothed) {
+  static const double cos_turn = std::cos(feature_max_turn_deg * M_PI / 180);
+  if (fit.kind == FaceFit::plane) {
+    Vec3 n = fit.direction;
+    if (dot(n, smoothed) < 0) n = {-n[0], -n[1], -n[2]};
+    return dot(n, smoothed) >= cos_turn ? n : smoothed;
+  }
+  if (fit.kind != FaceFit::line) return smoothed;
+  const Vec3& line = fit.direction;
   const double along = dot(smoothed, line);
   const Vec3 across = normalized_or_zero(
       Vec3{smoothed[0] - along * line[0], smoothed[1] - along * line[1], smoothed[2] - along * line[2]});
   return dot(across, smoothed) >= cos_turn ? across : smoothed;
+}
+
+Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed) {
+  return refit_to_face(fit_face(face), smoothed);
 }
 
 }  // namespace voxnorm::detail

@@ -168,7 +168,8 @@ class FeatureSmoothing {
   //
   // The occupancy's own curvature (the moments' Hessian, FirstEstimate::curvature) is noisier:
   // it comes from one voxel's moments at the chosen scale, this one from the normals of the ~60
-  // voxels of the ball. estimate.cpp puts this one in its place where it is defined. Measured in
+  // voxels of the ball. estimate.cpp puts this one in its place where it is defined, read off the
+  // smoothed normals since session 19 (off the first estimates before, as measured here). Measured in
   // session 16 (`voxnorm eval`, standard placement): spheres 0.97° → 0.91°, tori 1.34° → 1.30°,
   // ellipsoids 1.30° → 1.24°, capsules 1.44° → 1.39°, superellipsoids 1.67° → 1.57° (RA2
   // excess 0.33 → 0.31), bowls 1.59° → 1.57°; every family alike on seeds 1–7. The meshes'
@@ -178,6 +179,15 @@ class FeatureSmoothing {
   double normals_curvature(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                            RowCache* cache = nullptr) const;
   double normals_curvature_walk(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i) const;
+
+  // The lean that smooth() takes off with correct_leans, taken off `smoothed` instead: shell
+  // voxel i's normal as smooth() returned it before correct_leans was given. The same neighbours,
+  // the same fit and the same numbers as smooth()'s (test
+  // FeatureSmoothing.TakingOffTheLeanAfterwardsIsTheSame), so that the curvatures whose gradient
+  // it fits can be read off the smoothed normals (estimate.cpp). `normals` and `disagreement` as
+  // smooth()'s.
+  Vec3 take_off_lean(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i, double disagreement,
+                     const Vec3& smoothed, RowCache* cache = nullptr) const;
 
  private:
   double angular(double one_minus_cos) const;
@@ -245,6 +255,18 @@ class FeatureSmoothing {
                             RowCache* cache) const;
   VOXNORM_SMOOTHING_AVX_TARGET double curvature_avx(const ShellRows& rows, std::span<const Vec3> normals,
                                                     std::size_t i, RowCache* cache) const;
+  // take_off_lean's ways, as smooth()'s: gathered (with or without POPCNT), in AVX, walked.
+  template <bool Popcount>
+  [[gnu::always_inline]] inline Vec3 lean_gathered(const ShellRows& rows, std::span<const Vec3> normals,
+                                                   std::size_t i, double lean, const Vec3& smoothed,
+                                                   RowCache* cache) const;
+  Vec3 lean_popcount(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i, double lean,
+                     const Vec3& smoothed, RowCache* cache) const;
+  VOXNORM_SMOOTHING_AVX_TARGET Vec3 lean_avx(const ShellRows& rows, std::span<const Vec3> normals,
+                                             std::size_t i, double lean, const Vec3& smoothed,
+                                             RowCache* cache) const;
+  Vec3 lean_walk(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i, double lean,
+                 const Vec3& smoothed) const;
   // The lean fit's sums over the neighbours that take part: Σ v·(1, d, d dᵀ), Σ v·h·(1, d), Σ v·h²
   // and Σ v² (v the cell's spatial weight, h the neighbour's curvature), and adding one
   // neighbour (the same operations in every way of smoothing: the same numbers).
@@ -344,6 +366,16 @@ inline bool fit_slopes(const std::array<std::array<double, 3>, 3>& g, const std:
 
 // A voxel's normal refitted to its face's plane (or `smoothed` where the plane is not used).
 Vec3 refit_to_face(const FeatureSmoothing::FaceSums& face, const Vec3& smoothed);
+// The same in two steps: what the face sums give (a plane, a line or nothing), which does not
+// depend on the normal, and that applied to a normal (refit_to_face(face, n) is
+// refit_to_face(fit_face(face), n)). estimate.cpp fits before the lean is taken off and applies
+// after.
+struct FaceFit {
+  enum Kind : int { none, plane, line } kind = none;
+  Vec3 direction{0, 0, 0};  // the plane's normal (either sign), or the line's direction
+};
+FaceFit fit_face(const FeatureSmoothing::FaceSums& face);
+Vec3 refit_to_face(const FaceFit& fit, const Vec3& smoothed);
 
 inline double FeatureSmoothing::angular(double one_minus_cos) const {
   // exp(−t) for t = (1 − cos θ)/(1 − cos σ), from a table with linear interpolation (relative

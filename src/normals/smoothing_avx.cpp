@@ -221,7 +221,41 @@ VOXNORM_SMOOTHING_AVX_TARGET double FeatureSmoothing::curvature_avx(const ShellR
   return sums.curvature(own);
 }
 
+VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::lean_avx(const ShellRows& rows,
+                                                             std::span<const Vec3> normals, std::size_t i,
+                                                             double lean, const Vec3& smoothed,
+                                                             RowCache* cache) const {
+  std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
+  alignas(32) double agreements[gather_capacity + 16];
+  const auto& p = rows.shell()[i];
+  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, true>(rows, p, index, cell, cache)
+                                        : gather_neighbours<false, true>(rows, p, index, cell, cache);
+  for (std::size_t e = n; e < n + 3; ++e) index[e] = static_cast<std::uint32_t>(i);  // smooth_avx's padding
+  const Vec3& own = normals[i];
+  const Vec3* const all = normals.data();
+  const __m256d ox = _mm256_set1_pd(own[0]), oy = _mm256_set1_pd(own[1]), oz = _mm256_set1_pd(own[2]);
+  for (std::size_t e = 0; e < n; e += 4) {  // smooth_avx's agreements, the same operations
+    const Vec3& a = all[index[e]];
+    const Vec3& b = all[index[e + 1]];
+    const Vec3& c = all[index[e + 2]];
+    const Vec3& d = all[index[e + 3]];
+    const __m256d x = _mm256_set_pd(d[0], c[0], b[0], a[0]);
+    const __m256d y = _mm256_set_pd(d[1], c[1], b[1], a[1]);
+    const __m256d z = _mm256_set_pd(d[2], c[2], b[2], a[2]);
+    _mm256_store_pd(agreements + e, _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ox, x), _mm256_mul_pd(oy, y)),
+                                                  _mm256_mul_pd(oz, z)));
+  }
+  LeanSums sums;
+  lean_sums_avx(terms_.data(), cell, index, agreements, estimates_.data(), n, cos_edge_, sums.s);
+  return lean_off(smoothed, own, sums, lean);
+}
+
 #else
+
+Vec3 FeatureSmoothing::lean_avx(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
+                                double lean, const Vec3& smoothed, RowCache* cache) const {
+  return lean_popcount(rows, normals, i, lean, smoothed, cache);
+}
 
 double FeatureSmoothing::curvature_avx(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                                        RowCache* cache) const {

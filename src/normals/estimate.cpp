@@ -454,9 +454,9 @@ Normals estimate_default(const Surface& surface, std::span<const std::array<int,
   // face (see FeatureSmoothing::normals_curvature), elsewhere the moments'. Only the voxels whose
   // lean is taken off or used. Until session 19 it came from the first estimates, whose noise
   // the lean fit then amplified: from the smoothed normals, spheres 0.78 → 0.72°, tori 1.26 →
-  // 1.24°, ellipsoids 1.17 → 1.14°, capsules 1.37 → 1.35°, superellipsoids 1.545 → 1.532° (RA2
-  // excess 0.302 → 0.300), bowls 1.52 → 1.50°, and alike on seeds 1–7 and at r = 1.7, 5 and 8;
-  // the meshes' RA2 excess 5.277 → 5.282 (held-out 7.317 → 7.322, 6.216 → 6.218), flips the same.
+  // 1.24°, ellipsoids 1.17 → 1.14°, capsules 1.365 → 1.345°, superellipsoids 1.545 → 1.531° (RA2
+  // excess 0.302 → 0.2997), bowls 1.52 → 1.50°, and alike on seeds 1–7 and at r = 1.7, 5 and 8;
+  // the meshes' RA2 excess 5.277 → 5.282 (held-out 7.317 → 7.321, 6.216 → 6.217), flips the same.
   detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::RowCache cache;
     for (std::size_t k = begin; k < end; ++k) {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <span>
 
 #include "normals/estimators.hpp"
 #include "test_support.hpp"
@@ -98,6 +99,29 @@ TEST(FeatureSmoothing, LeavesAVoxelAloneWhenItsScalesAgreed) {
 // branches (counting bits with POPCNT, and four neighbours at a time with AVX, where the
 // processor has them); smooth_walk() visits them one by one. Every way must give the same
 // normal and, next to an edge, the same face sums (to rounding).
+// Leans and curvatures of every kind for a shell: none, some 0 (not used), noisy, a slope along x.
+std::vector<detail::FirstEstimate> random_first_estimates(const Surface& surface, std::mt19937& rng) {
+  std::uniform_real_distribution<double> unit(0, 1);
+  std::vector<detail::FirstEstimate> estimates(surface.shell().size());
+  for (std::size_t i = 0; i < estimates.size(); ++i) {
+    estimates[i].lean = unit(rng) < 0.15 ? 0.0 : 1 + 2 * unit(rng);
+    estimates[i].curvature = 0.02 * surface.shell()[i][0] + 0.05 * unit(rng);
+  }
+  return estimates;
+}
+
+// fn(rows, normals, estimates) for each grid: `gaussian`'s normals and random_first_estimates.
+template <typename Fn>
+void for_each_smoothing_case(std::span<const VoxelGrid> grids, std::mt19937& rng, Fn fn) {
+  for (const VoxelGrid& grid : grids) {
+    const Surface surface(grid, ShellPolicy::shell26);
+    const detail::ShellRows rows(surface);
+    const std::vector<Vec3> normals =
+        estimate_normals(surface, surface.shell(), {.method = NormalMethod::gaussian});
+    fn(rows, normals, random_first_estimates(surface, rng));
+  }
+}
+
 TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> unit(0, 1);
@@ -119,72 +143,66 @@ TEST(FeatureSmoothing, TheGatheredBallEqualsTheWalk) {
           19, 19, 13, [](int, int, int) { return std::uint8_t{1}; }),
   };
   std::size_t near_edges = 0, compared = 0, moved = 0, curvatures = 0;
-  for (const VoxelGrid& grid : shapes) {
-    const Surface surface(grid, ShellPolicy::shell26);
-    const detail::ShellRows rows(surface);
-    const std::vector<Vec3> normals =
-        estimate_normals(surface, surface.shell(), {.method = NormalMethod::gaussian});
-    // Leans and curvatures of every kind: none, some 0 (not used), noisy, a slope along x.
-    std::vector<detail::FirstEstimate> estimates(normals.size());
-    for (std::size_t i = 0; i < normals.size(); ++i) {
-      estimates[i].lean = unit(rng) < 0.15 ? 0.0 : 1 + 2 * unit(rng);
-      estimates[i].curvature = 0.02 * surface.shell()[i][0] + 0.05 * unit(rng);
-    }
-    for (const double radius : {3.54, 1.7, 4.0, 7.0})  // rows of up to 7, 3, 9 and 15 cells
-      for (const bool leans : {false, true}) {
-        using Extensions = detail::FeatureSmoothing::Extensions;
-        for (const Extensions extensions : {Extensions::avx, Extensions::popcount, Extensions::none}) {
-          detail::FeatureSmoothing smoothing(radius, detail::feature_angle_deg, extensions);
-          const detail::FeatureSmoothing plain(radius, detail::feature_angle_deg, extensions);
-          if (leans) smoothing.correct_leans(estimates);
-          // The voxels in shell order with one RowCache, as estimate.cpp smooths them: the
-          // windows shifted along each row (over the voxels of share 0 too, which skip the
-          // gathering) give the same bytes as gathered afresh.
-          detail::FeatureSmoothing::RowCache cache, curvature_cache;
-          for (std::size_t i = 0; i < normals.size(); ++i) {
-            // The normals' curvature: the same bits gathered (with and without the cache) and walked.
-            const double walked_curvature = smoothing.normals_curvature_walk(rows, normals, i);
-            for (const double h : {smoothing.normals_curvature(rows, normals, i),
-                                   smoothing.normals_curvature(rows, normals, i, &curvature_cache)}) {
-              ASSERT_EQ(std::isnan(h), std::isnan(walked_curvature)) << radius << " " << i;
-              if (!std::isnan(h)) {
-                ASSERT_EQ(h, walked_curvature) << radius << " " << i;
+  for_each_smoothing_case(
+      shapes, rng,
+      [&](const detail::ShellRows& rows, const std::vector<Vec3>& normals,
+          const std::vector<detail::FirstEstimate>& estimates) {
+        for (const double radius : {3.54, 1.7, 4.0, 7.0})  // rows of up to 7, 3, 9 and 15 cells
+          for (const bool leans : {false, true}) {
+            using Extensions = detail::FeatureSmoothing::Extensions;
+            for (const Extensions extensions : {Extensions::avx, Extensions::popcount, Extensions::none}) {
+              detail::FeatureSmoothing smoothing(radius, detail::feature_angle_deg, extensions);
+              const detail::FeatureSmoothing plain(radius, detail::feature_angle_deg, extensions);
+              if (leans) smoothing.correct_leans(estimates);
+              // The voxels in shell order with one RowCache, as estimate.cpp smooths them: the
+              // windows shifted along each row (over the voxels of share 0 too, which skip the
+              // gathering) give the same bytes as gathered afresh.
+              detail::FeatureSmoothing::RowCache cache, curvature_cache;
+              for (std::size_t i = 0; i < normals.size(); ++i) {
+                // The normals' curvature: the same bits gathered (with and without the cache) and walked.
+                const double walked_curvature = smoothing.normals_curvature_walk(rows, normals, i);
+                for (const double h : {smoothing.normals_curvature(rows, normals, i),
+                                       smoothing.normals_curvature(rows, normals, i, &curvature_cache)}) {
+                  ASSERT_EQ(std::isnan(h), std::isnan(walked_curvature)) << radius << " " << i;
+                  if (!std::isnan(h)) {
+                    ASSERT_EQ(h, walked_curvature) << radius << " " << i;
+                  }
+                }
+                curvatures += !std::isnan(walked_curvature);
+                const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;  // shares 0 to 1
+                detail::FeatureSmoothing::FaceSums a, b, c;
+                const Vec3 gathered = smoothing.smooth(rows, normals, i, disagreement, &a);
+                ASSERT_EQ(smoothing.smooth(rows, normals, i, disagreement, &c, &cache), gathered)
+                    << radius << " " << i;
+                ASSERT_TRUE(a.total == c.total && a.count == c.count && a.smallest_dot == c.smallest_dot &&
+                            std::equal(a.mean, a.mean + 3, c.mean) &&
+                            std::equal(a.second, a.second + 6, c.second))
+                    << radius << " " << i;
+                if (leans) {
+                  const Vec3 unleaned = plain.smooth(rows, normals, i, disagreement);
+                  moved += std::hypot(gathered[0] - unleaned[0], gathered[1] - unleaned[1],
+                                      gathered[2] - unleaned[2]) > 1e-6;
+                }
+                const Vec3 walked = smoothing.smooth_walk(rows, normals, i, disagreement, &b);
+                // |a − b| (acos would not resolve below 1e-8 rad).
+                ASSERT_LT(
+                    std::hypot(gathered[0] - walked[0], gathered[1] - walked[1], gathered[2] - walked[2]),
+                    1e-12)
+                    << radius << " " << i;
+                ASSERT_EQ(smoothing.smooth(rows, normals, i, disagreement), gathered);
+                ASSERT_EQ(smoothing.near_edge(a), smoothing.near_edge(b));
+                ASSERT_EQ(a.smallest_dot, b.smallest_dot);
+                if (!smoothing.near_edge(a)) continue;
+                ++near_edges;
+                ASSERT_EQ(a.count, b.count);
+                ASSERT_NEAR(a.total, b.total, 1e-12 * b.total);
+                for (int k = 0; k < 3; ++k) ASSERT_NEAR(a.mean[k], b.mean[k], 1e-12 * b.total);
+                for (int k = 0; k < 6; ++k) ASSERT_NEAR(a.second[k], b.second[k], 1e-11 * b.total);
+                ++compared;
               }
             }
-            curvatures += !std::isnan(walked_curvature);
-            const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;  // shares 0 to 1
-            detail::FeatureSmoothing::FaceSums a, b, c;
-            const Vec3 gathered = smoothing.smooth(rows, normals, i, disagreement, &a);
-            ASSERT_EQ(smoothing.smooth(rows, normals, i, disagreement, &c, &cache), gathered)
-                << radius << " " << i;
-            ASSERT_TRUE(a.total == c.total && a.count == c.count && a.smallest_dot == c.smallest_dot &&
-                        std::equal(a.mean, a.mean + 3, c.mean) &&
-                        std::equal(a.second, a.second + 6, c.second))
-                << radius << " " << i;
-            if (leans) {
-              const Vec3 unleaned = plain.smooth(rows, normals, i, disagreement);
-              moved += std::hypot(gathered[0] - unleaned[0], gathered[1] - unleaned[1],
-                                  gathered[2] - unleaned[2]) > 1e-6;
-            }
-            const Vec3 walked = smoothing.smooth_walk(rows, normals, i, disagreement, &b);
-            // |a − b| (acos would not resolve below 1e-8 rad).
-            ASSERT_LT(std::hypot(gathered[0] - walked[0], gathered[1] - walked[1], gathered[2] - walked[2]),
-                      1e-12)
-                << radius << " " << i;
-            ASSERT_EQ(smoothing.smooth(rows, normals, i, disagreement), gathered);
-            ASSERT_EQ(smoothing.near_edge(a), smoothing.near_edge(b));
-            ASSERT_EQ(a.smallest_dot, b.smallest_dot);
-            if (!smoothing.near_edge(a)) continue;
-            ++near_edges;
-            ASSERT_EQ(a.count, b.count);
-            ASSERT_NEAR(a.total, b.total, 1e-12 * b.total);
-            for (int k = 0; k < 3; ++k) ASSERT_NEAR(a.mean[k], b.mean[k], 1e-12 * b.total);
-            for (int k = 0; k < 6; ++k) ASSERT_NEAR(a.second[k], b.second[k], 1e-11 * b.total);
-            ++compared;
           }
-        }
-      }
-  }
+      });
   EXPECT_GT(near_edges, 1000u);
   EXPECT_EQ(compared, near_edges);
   EXPECT_GT(moved, 1000u);  // the leans were taken off somewhere, by every way alike
@@ -203,41 +221,35 @@ TEST(FeatureSmoothing, TakingOffTheLeanAfterwardsIsTheSame) {
                26, [](int, int, int) { return std::uint8_t{1}; }),
   };
   std::size_t moved = 0, refits = 0;
-  for (const VoxelGrid& grid : shapes) {
-    const Surface surface(grid, ShellPolicy::shell26);
-    const detail::ShellRows rows(surface);
-    const std::vector<Vec3> normals =
-        estimate_normals(surface, surface.shell(), {.method = NormalMethod::gaussian});
-    std::vector<detail::FirstEstimate> estimates(normals.size());
-    for (std::size_t i = 0; i < normals.size(); ++i) {
-      estimates[i].lean = unit(rng) < 0.15 ? 0.0 : 1 + 2 * unit(rng);
-      estimates[i].curvature = 0.02 * surface.shell()[i][0] + 0.05 * unit(rng);
-    }
-    for (const double radius : {3.54, 4.0, 7.0, 8.5}) {
-      using Extensions = detail::FeatureSmoothing::Extensions;
-      for (const Extensions extensions : {Extensions::avx, Extensions::popcount, Extensions::none}) {
-        detail::FeatureSmoothing leaned(radius, detail::feature_angle_deg, extensions);
-        const detail::FeatureSmoothing plain(radius, detail::feature_angle_deg, extensions);
-        leaned.correct_leans(estimates);
-        detail::FeatureSmoothing::RowCache cache;
-        for (std::size_t i = 0; i < normals.size(); ++i) {
-          const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;
-          detail::FeatureSmoothing::FaceSums face;
-          const Vec3 unleaned = plain.smooth(rows, normals, i, disagreement, &face);
-          const Vec3 at_once = leaned.smooth(rows, normals, i, disagreement);
-          ASSERT_EQ(leaned.take_off_lean(rows, normals, i, disagreement, unleaned), at_once)
-              << radius << " " << i;
-          ASSERT_EQ(leaned.take_off_lean(rows, normals, i, disagreement, unleaned, &cache), at_once)
-              << radius << " " << i;
-          moved += !(at_once == unleaned);
-          if (!plain.near_edge(face)) continue;
-          ASSERT_EQ(detail::refit_to_face(detail::fit_face(face), at_once),
-                    detail::refit_to_face(face, at_once));
-          ++refits;
+  for_each_smoothing_case(
+      shapes, rng,
+      [&](const detail::ShellRows& rows, const std::vector<Vec3>& normals,
+          const std::vector<detail::FirstEstimate>& estimates) {
+        for (const double radius : {3.54, 4.0, 7.0, 8.5}) {
+          using Extensions = detail::FeatureSmoothing::Extensions;
+          for (const Extensions extensions : {Extensions::avx, Extensions::popcount, Extensions::none}) {
+            detail::FeatureSmoothing leaned(radius, detail::feature_angle_deg, extensions);
+            const detail::FeatureSmoothing plain(radius, detail::feature_angle_deg, extensions);
+            leaned.correct_leans(estimates);
+            detail::FeatureSmoothing::RowCache cache;
+            for (std::size_t i = 0; i < normals.size(); ++i) {
+              const double disagreement = unit(rng) < 0.2 ? 0.0 : unit(rng) * 3e-4;
+              detail::FeatureSmoothing::FaceSums face;
+              const Vec3 unleaned = plain.smooth(rows, normals, i, disagreement, &face);
+              const Vec3 at_once = leaned.smooth(rows, normals, i, disagreement);
+              ASSERT_EQ(leaned.take_off_lean(rows, normals, i, disagreement, unleaned), at_once)
+                  << radius << " " << i;
+              ASSERT_EQ(leaned.take_off_lean(rows, normals, i, disagreement, unleaned, &cache), at_once)
+                  << radius << " " << i;
+              moved += !(at_once == unleaned);
+              if (!plain.near_edge(face)) continue;
+              ASSERT_EQ(detail::refit_to_face(detail::fit_face(face), at_once),
+                        detail::refit_to_face(face, at_once));
+              ++refits;
+            }
+          }
         }
-      }
-    }
-  }
+      });
   EXPECT_GT(moved, 1000u);
   EXPECT_GT(refits, 1000u);
 }

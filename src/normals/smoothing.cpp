@@ -115,9 +115,7 @@ Vec3 FeatureSmoothing::smooth_gathered(const ShellRows& rows, std::span<const Ve
                                        double share, FaceSums* face, RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
   double agreements[gather_capacity + 16];
-  const auto& p = rows.shell()[i];
-  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, Popcount>(rows, p, index, cell, cache)
-                                        : gather_neighbours<false, Popcount>(rows, p, index, cell, cache);
+  const std::size_t n = gather_ball<Popcount>(rows, i, index, cell, cache);
   const Vec3& own = normals[i];
   // Every voxel of the ball (itself included) weighted as if it were a neighbour; the voxel's
   // own weight is 1 and the others' `share`, which is applied at the end. The conditions are
@@ -212,9 +210,7 @@ template <bool Popcount>
 Vec3 FeatureSmoothing::lean_gathered(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
                                      double lean, const Vec3& smoothed, RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
-  const auto& p = rows.shell()[i];
-  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, Popcount>(rows, p, index, cell, cache)
-                                        : gather_neighbours<false, Popcount>(rows, p, index, cell, cache);
+  const std::size_t n = gather_ball<Popcount>(rows, i, index, cell, cache);
   const Vec3& own = normals[i];
   LeanSums sums;
   for (std::size_t e = 0; e < n; ++e) {  // smooth_gathered's agreements and sums
@@ -420,9 +416,7 @@ template <bool Popcount>
 double FeatureSmoothing::curvature_gathered(const ShellRows& rows, std::span<const Vec3> normals,
                                             std::size_t i, RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
-  const std::size_t n = widest_run_ > 8
-                            ? gather_neighbours<true, Popcount>(rows, rows.shell()[i], index, cell, cache)
-                            : gather_neighbours<false, Popcount>(rows, rows.shell()[i], index, cell, cache);
+  const std::size_t n = gather_ball<Popcount>(rows, i, index, cell, cache);
   CurvatureSums sums;
   const Vec3& own = normals[i];
   for (std::size_t e = 0; e < n; ++e) {

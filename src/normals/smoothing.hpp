@@ -209,6 +209,12 @@ class FeatureSmoothing {
                                                               const std::array<int, 3>& p,
                                                               std::uint32_t* index, std::uint32_t* cell,
                                                               RowCache* cache) const;
+  // gather_neighbours for the ball's width around shell voxel i, and up to three entries past
+  // the last that are the voxel itself in cell 0 (for the loops that read four at a time).
+  template <bool Popcount>
+  [[gnu::always_inline]] inline std::size_t gather_ball(const ShellRows& rows, std::size_t i,
+                                                        std::uint32_t* index, std::uint32_t* cell,
+                                                        RowCache* cache) const;
   template <bool Face, bool Popcount>
   [[gnu::always_inline]] inline Vec3 smooth_gathered(const ShellRows& rows, std::span<const Vec3> normals,
                                                      std::size_t i, double share, FaceSums* face,

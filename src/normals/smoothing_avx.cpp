@@ -81,6 +81,28 @@ __attribute__((target("avx"), noinline)) void lean_sums_avx(const double* terms,
   out[8] = lanes[2][0], out[9] = lanes[2][1], out[14] = lanes[4][0], out[15] = lanes[5][0];
 }
 
+// Four gathered neighbours' normals (index[0..3] into `all`), a component a vector, and their
+// cosines with the voxel's normal (ox, oy, oz): smooth_avx's and lean_avx's, the same operations.
+struct FourNormals {
+  __m256d x, y, z, agreement;
+};
+__attribute__((target("avx"), always_inline)) inline FourNormals four_normals(const Vec3* all,
+                                                                              const std::uint32_t* index,
+                                                                              __m256d ox, __m256d oy,
+                                                                              __m256d oz) {
+  const Vec3& a = all[index[0]];
+  const Vec3& b = all[index[1]];
+  const Vec3& c = all[index[2]];
+  const Vec3& d = all[index[3]];
+  FourNormals f;
+  f.x = _mm256_set_pd(d[0], c[0], b[0], a[0]);
+  f.y = _mm256_set_pd(d[1], c[1], b[1], a[1]);
+  f.z = _mm256_set_pd(d[2], c[2], b[2], a[2]);
+  f.agreement =
+      _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ox, f.x), _mm256_mul_pd(oy, f.y)), _mm256_mul_pd(oz, f.z));
+  return f;
+}
+
 }  // namespace
 
 VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& rows,
@@ -89,11 +111,8 @@ VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& 
                                                                RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
   alignas(32) double agreements[gather_capacity + 16];
-  const auto& p = rows.shell()[i];
-  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, true>(rows, p, index, cell, cache)
-                                        : gather_neighbours<false, true>(rows, p, index, cell, cache);
-  // Up to three entries past the last: the voxel itself, weight 0.
-  for (std::size_t e = n; e < n + 3; ++e) index[e] = static_cast<std::uint32_t>(i), cell[e] = 0;
+  const std::size_t n = gather_ball<true>(rows, i, index, cell, cache);
+  // Up to three entries past the last (gather_ball): the voxel itself, weight 0 (below).
   const Vec3& own = normals[i];
   const Vec3* const all = normals.data();
   const double* const terms = terms_.data();
@@ -104,15 +123,7 @@ VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::smooth_avx(const ShellRows& 
   const __m256d limit = _mm256_set1_pd(angular_steps * angular_range);
   __m256d sx = zero, sy = zero, sz = zero, smallest = one;
   for (std::size_t e = 0; e < n; e += 4) {
-    const Vec3& a = all[index[e]];
-    const Vec3& b = all[index[e + 1]];
-    const Vec3& c = all[index[e + 2]];
-    const Vec3& d = all[index[e + 3]];
-    const __m256d x = _mm256_set_pd(d[0], c[0], b[0], a[0]);
-    const __m256d y = _mm256_set_pd(d[1], c[1], b[1], a[1]);
-    const __m256d z = _mm256_set_pd(d[2], c[2], b[2], a[2]);
-    const __m256d agreement =
-        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ox, x), _mm256_mul_pd(oy, y)), _mm256_mul_pd(oz, z));
+    const auto [x, y, z, agreement] = four_normals(all, index + e, ox, oy, oz);
     _mm256_store_pd(agreements + e, agreement);
     // Lanes past n hold the voxel itself (agreement about 1): they change no minimum.
     // (As and/or: GCC turns a blend with a constant into a branch per lane.)
@@ -179,9 +190,7 @@ VOXNORM_SMOOTHING_AVX_TARGET double FeatureSmoothing::curvature_avx(const ShellR
                                                                     std::span<const Vec3> normals,
                                                                     std::size_t i, RowCache* cache) const {
   std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
-  const auto& p = rows.shell()[i];
-  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, true>(rows, p, index, cell, cache)
-                                        : gather_neighbours<false, true>(rows, p, index, cell, cache);
+  const std::size_t n = gather_ball<true>(rows, i, index, cell, cache);
   const Vec3& own = normals[i];
   // CurvatureSums::add's operations, lane by lane: the terms in three vectors (the last two
   // lanes of the third read past the cell and are dropped), (take·m_a)·(v, v·d) one vector each.
@@ -225,26 +234,13 @@ VOXNORM_SMOOTHING_AVX_TARGET Vec3 FeatureSmoothing::lean_avx(const ShellRows& ro
                                                              std::span<const Vec3> normals, std::size_t i,
                                                              double lean, const Vec3& smoothed,
                                                              RowCache* cache) const {
-  std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
   alignas(32) double agreements[gather_capacity + 16];
-  const auto& p = rows.shell()[i];
-  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, true>(rows, p, index, cell, cache)
-                                        : gather_neighbours<false, true>(rows, p, index, cell, cache);
-  for (std::size_t e = n; e < n + 3; ++e) index[e] = static_cast<std::uint32_t>(i);  // smooth_avx's padding
+  std::uint32_t index[gather_capacity + 16], cell[gather_capacity + 16];
+  const std::size_t n = gather_ball<true>(rows, i, index, cell, cache);
   const Vec3& own = normals[i];
-  const Vec3* const all = normals.data();
   const __m256d ox = _mm256_set1_pd(own[0]), oy = _mm256_set1_pd(own[1]), oz = _mm256_set1_pd(own[2]);
-  for (std::size_t e = 0; e < n; e += 4) {  // smooth_avx's agreements, the same operations
-    const Vec3& a = all[index[e]];
-    const Vec3& b = all[index[e + 1]];
-    const Vec3& c = all[index[e + 2]];
-    const Vec3& d = all[index[e + 3]];
-    const __m256d x = _mm256_set_pd(d[0], c[0], b[0], a[0]);
-    const __m256d y = _mm256_set_pd(d[1], c[1], b[1], a[1]);
-    const __m256d z = _mm256_set_pd(d[2], c[2], b[2], a[2]);
-    _mm256_store_pd(agreements + e, _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ox, x), _mm256_mul_pd(oy, y)),
-                                                  _mm256_mul_pd(oz, z)));
-  }
+  for (std::size_t e = 0; e < n; e += 4)  // smooth_avx's agreements
+    _mm256_store_pd(agreements + e, four_normals(normals.data(), index + e, ox, oy, oz).agreement);
   LeanSums sums;
   lean_sums_avx(terms_.data(), cell, index, agreements, estimates_.data(), n, cos_edge_, sums.s);
   return lean_off(smoothed, own, sums, lean);

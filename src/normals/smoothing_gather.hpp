@@ -91,4 +91,14 @@ inline std::size_t FeatureSmoothing::gather_neighbours(const ShellRows& rows, co
   return n;
 }
 
+template <bool Popcount>
+inline std::size_t FeatureSmoothing::gather_ball(const ShellRows& rows, std::size_t i, std::uint32_t* index,
+                                                 std::uint32_t* cell, RowCache* cache) const {
+  const auto& p = rows.shell()[i];
+  const std::size_t n = widest_run_ > 8 ? gather_neighbours<true, Popcount>(rows, p, index, cell, cache)
+                                        : gather_neighbours<false, Popcount>(rows, p, index, cell, cache);
+  for (std::size_t e = n; e < n + 3; ++e) index[e] = static_cast<std::uint32_t>(i), cell[e] = 0;
+  return n;
+}
+
 }  // namespace voxnorm::detail

@@ -427,7 +427,8 @@ Normals estimate_default(const Surface& surface, std::span<const std::array<int,
   // Each shell voxel's normal is smoothed, and the voxels next to an edge are refitted to their
   // own face (its plane, or the line of an edge seen next to a corner). The curvature is then read
   // off these normals, and the lean toward its gradient is taken off (correct_leans) every normal
-  // but those that took their face's plane, before the refit is applied again.
+  // but those that took their face's plane, before the refit is applied again (where the line of
+  // an edge was taken, the lean comes off the refitted normal and the line takes it back).
   // Every shell voxel is smoothed (the plane refit below reads its neighbours' smoothed normals).
   Normals smoothed_shell = normal_vector<Normals>(shell.size());  // returned if whole_shell
   // Per shell voxel: 1 a sharp edge in its smoothing ball, 2 that and its face's plane taken.

@@ -383,6 +383,80 @@ TEST(FeatureSmoothing, TakesOffTheLeanAlongTheCurvatureGradient) {
   EXPECT_LT(noise_turn / checked, 0.1 * expected);
 }
 
+// The lean model itself, apart from the curvature that feeds it: `default`'s first estimates of
+// the fast shape set, smoothed, with each voxel's curvature taken from the truth (half the
+// divergence of the true normal field at its centre) instead of from the normals or the moments.
+// Taking off FirstEstimate::lean (σ² of the chosen scale) times that curvature's gradient removes
+// a third to 70 % of the error, and half or twice that lean removes less: the σ²·∇H of
+// FeatureSmoothing::correct_leans is the right amount (this fails with 2σ² or σ²/2 in
+// lean_terms). Measured when written (session 20), mean error with none / half / all / twice
+// the lean taken off: superellipsoid p4 12x10x8 4.38 / 2.55 / 1.29 / 3.35°, ellipsoid 14 2.59 /
+// 1.48 / 1.26 / 3.07°, capsule R6 2.16 / 1.75 / 1.48 / 1.74°. The full `default`, whose
+// curvatures are estimated, is at 3.24, 1.90 and 1.97° on the same shapes: most of what is left
+// there is in the curvature, not in the model.
+TEST(FeatureSmoothing, TakesOffTheRightLeanGivenTheTrueCurvature) {
+  std::size_t checked = 0;
+  for (const TruthShape& shape : standard_shapes(true)) {
+    if (shape.family != "superellipsoid" && shape.family != "ellipsoid" && shape.family != "capsule")
+      continue;
+    const Surface surface(shape.grid, ShellPolicy::shell26);
+    const auto& shell = surface.shell();
+    const detail::ShellRows rows(surface);
+    const auto estimator = detail::make_estimator(surface, NormalOptions{}, shell);
+    std::vector<Vec3> first(shell.size());
+    std::vector<detail::FirstEstimate> estimates(shell.size());
+    estimator->estimate_all(shell, first.data(), estimates.data(), 1);
+    const detail::FeatureSmoothing plain(detail::smoothing_radius, detail::feature_angle_deg);
+    std::vector<Vec3> smoothed(shell.size());
+    for (std::size_t k = 0; k < shell.size(); ++k)
+      smoothed[k] = plain.smooth(rows, first, k, estimates[k].disagreement);
+    auto true_unit = [&](Vec3 p) {
+      const Vec3 n = shape.truth(p);
+      const double length = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      return Vec3{n[0] / length, n[1] / length, n[2] / length};
+    };
+    auto true_curvature = [&](const Vec3& p) {
+      constexpr double h = 1e-3;
+      double divergence = 0;
+      for (int a = 0; a < 3; ++a) {
+        Vec3 ahead = p, behind = p;
+        ahead[a] += h, behind[a] -= h;
+        divergence += (true_unit(ahead)[a] - true_unit(behind)[a]) / (2 * h);
+      }
+      return divergence / 2;
+    };
+    std::vector<double> mean_error;  // per share of the lean taken off
+    const double shares[] = {0.0, 0.5, 1.0, 2.0};
+    for (const double share : shares) {
+      std::vector<detail::FirstEstimate> true_estimates = estimates;
+      for (std::size_t k = 0; k < shell.size(); ++k) {
+        const auto& v = shell[k];
+        true_estimates[k].curvature = true_curvature({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5});
+        true_estimates[k].lean *= share;
+      }
+      detail::FeatureSmoothing leaned(detail::smoothing_radius, detail::feature_angle_deg);
+      leaned.correct_leans(true_estimates);
+      double sum = 0;
+      std::size_t count = 0;
+      for (std::size_t k = 0; k < shell.size(); ++k) {
+        const auto& v = shell[k];
+        if (estimates[k].lean == 0 || (shape.include && !shape.include(v[0], v[1], v[2]))) continue;
+        const Vec3 n = leaned.take_off_lean(rows, first, k, estimates[k].disagreement, smoothed[k]);
+        sum += angle_degrees(n, shape.truth({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5}));
+        ++count;
+      }
+      ASSERT_GT(count, 1000u) << shape.name;
+      mean_error.push_back(sum / count);
+    }
+    EXPECT_LT(mean_error[2], 0.75 * mean_error[0]) << shape.name;
+    EXPECT_LT(mean_error[2], mean_error[1]) << shape.name;
+    EXPECT_LT(mean_error[2], mean_error[3]) << shape.name;
+    EXPECT_LT(mean_error[2], 1.6) << shape.name;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3u);
+}
+
 // `default`'s normals of a 20³ cube (cells 2 to 21 of a 24³ grid), with its shell in the same order.
 std::pair<std::vector<std::array<int, 3>>, std::vector<Vec3>> cube_shell_normals() {
   VoxelGrid cube(24, 24, 24);

@@ -410,11 +410,7 @@ TEST(FeatureSmoothing, TakesOffTheRightLeanGivenTheTrueCurvature) {
     std::vector<Vec3> smoothed(shell.size());
     for (std::size_t k = 0; k < shell.size(); ++k)
       smoothed[k] = plain.smooth(rows, first, k, estimates[k].disagreement);
-    auto true_unit = [&](Vec3 p) {
-      const Vec3 n = shape.truth(p);
-      const double length = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-      return Vec3{n[0] / length, n[1] / length, n[2] / length};
-    };
+    auto true_unit = [&](const Vec3& p) { return detail::normalized_or_zero(shape.truth(p)); };
     auto true_curvature = [&](const Vec3& p) {
       constexpr double h = 1e-3;
       double divergence = 0;

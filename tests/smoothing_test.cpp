@@ -421,13 +421,15 @@ TEST(FeatureSmoothing, TakesOffTheRightLeanGivenTheTrueCurvature) {
       }
       return divergence / 2;
     };
+    std::vector<double> curvatures(shell.size());
+    for (std::size_t k = 0; k < shell.size(); ++k)
+      curvatures[k] = true_curvature({shell[k][0] + 0.5, shell[k][1] + 0.5, shell[k][2] + 0.5});
     std::vector<double> mean_error;  // per share of the lean taken off
     const double shares[] = {0.0, 0.5, 1.0, 2.0};
     for (const double share : shares) {
       std::vector<detail::FirstEstimate> true_estimates = estimates;
       for (std::size_t k = 0; k < shell.size(); ++k) {
-        const auto& v = shell[k];
-        true_estimates[k].curvature = true_curvature({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5});
+        true_estimates[k].curvature = curvatures[k];
         true_estimates[k].lean *= share;
       }
       detail::FeatureSmoothing leaned(detail::smoothing_radius, detail::feature_angle_deg);

@@ -107,17 +107,20 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
     SCOPED_TRACE(family);
     EXPECT_EQ(r.raw.flips, 0u);
     if (family == "cube-edge") continue;  // sharp edges have no target (reported apart)
-    // Superellipsoids are at the 0.3° on RA2 (0.2997 since session 19, 0.302 before, 0.33 until
-    // session 16) and miss it on other placements (0.350 at --seed 3): their curvature changes
-    // fast along the surface, and there the lean taken off (σ² times the gradient of the mean
-    // curvature) is a first-order estimate. Guarded near their level.
-    const double allowed = family == "superellipsoid" ? 0.35 : 0.3;
-    EXPECT_LE(r.ra2.mean - r.ra2_floor, allowed);
-    EXPECT_LE(r.ts.mean - r.ts_floor, allowed);
+    // Superellipsoids were at the 0.3° on RA2 until session 20 (0.2997 in session 19, 0.302
+    // before, 0.33 until session 16), 0.280 since its wide fit of the curvature's gradient
+    // (WideCurvatureFit); on other placements they still miss it once (0.338 at --seed 3).
+    EXPECT_LE(r.ra2.mean - r.ra2_floor, 0.3);
+    EXPECT_LE(r.ts.mean - r.ts_floor, 0.3);
   }
   // Since session 19 the lean fit reads the curvature off the smoothed normals, not the first
   // estimates, whose noise it amplified (spheres 0.78° before, 0.72° since).
   EXPECT_LE(by_family["sphere"].raw.mean, 0.75);
+  // Since session 20 the gradient of the curvature comes, where a ball of 8 or 6 is one face,
+  // from a cubic fitted to the normals over it (WideCurvatureFit): spheres 0.724 → 0.689°,
+  // superellipsoids 1.531 → 1.467°. Guarded between.
+  EXPECT_LE(by_family["sphere"].raw.mean, 0.71);
+  EXPECT_LE(by_family["superellipsoid"].raw.mean, 1.5);
   // The other smooth shapes.
   for (const char* family : {"capsule", "superellipsoid", "slab"})
     ASSERT_TRUE(by_family.count(family)) << family;

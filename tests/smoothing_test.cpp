@@ -392,8 +392,9 @@ TEST(FeatureSmoothing, TakesOffTheLeanAlongTheCurvatureGradient) {
 // lean_terms). Measured when written (session 20), mean error with none / half / all / twice
 // the lean taken off: superellipsoid p4 12x10x8 4.38 / 2.55 / 1.29 / 3.35°, ellipsoid 14 2.59 /
 // 1.48 / 1.26 / 3.07°, capsule R6 2.16 / 1.75 / 1.48 / 1.74°. The full `default`, whose
-// curvatures are estimated, is at 3.24, 1.90 and 1.97° on the same shapes: most of what is left
-// there is in the curvature, not in the model.
+// curvatures are estimated, was at 3.24, 1.90 and 1.97° on the same shapes: most of what was
+// left there was in the curvature, not in the model (2.28, 1.55 and 1.88° since the wide fit of
+// its gradient, WideCurvatureFit).
 TEST(FeatureSmoothing, TakesOffTheRightLeanGivenTheTrueCurvature) {
   std::size_t checked = 0;
   for (const TruthShape& shape : standard_shapes(true)) {
@@ -453,6 +454,93 @@ TEST(FeatureSmoothing, TakesOffTheRightLeanGivenTheTrueCurvature) {
     ++checked;
   }
   EXPECT_EQ(checked, 3u);
+}
+
+// WideCurvatureFit from the exact normals at the voxel centres (the normalized gradient of the
+// implicit function): on an ellipsoid of semi-axes 36, 28 and 20 its gradient of the mean
+// curvature is the truth's (half the divergence of that normal field, differentiated along the
+// surface) to within a quarter; on a sphere of radius 30, where the curvature is constant, it
+// finds next to none. Next to a cube's edge the ball is not one face, and on a flat face there
+// is no gradient.
+TEST(WideCurvatureFit, FindsTheGradientOfTheMeanCurvatureFromTheNormals) {
+  struct Case {
+    Vec3 axes;
+    bool sphere;
+  };
+  for (const Case& c : {Case{{36, 28, 20}, false}, Case{{30, 30, 30}, true}}) {
+    const Vec3 centre{40.3, 32.6, 24.2};
+    auto field = [&](const Vec3& p) {
+      double f = 0;
+      for (int a = 0; a < 3; ++a) f += std::pow((p[a] - centre[a]) / c.axes[a], 2);
+      return std::sqrt(f) - 1;
+    };
+    auto normal = [&](const Vec3& p) {
+      Vec3 g;
+      for (int a = 0; a < 3; ++a) g[a] = (p[a] - centre[a]) / (c.axes[a] * c.axes[a]);
+      return detail::normalized_or_zero(g);
+    };
+    auto curvature = [&](const Vec3& p) {
+      constexpr double h = 1e-4;
+      double divergence = 0;
+      for (int a = 0; a < 3; ++a) {
+        Vec3 ahead = p, behind = p;
+        ahead[a] += h, behind[a] -= h;
+        divergence += (normal(ahead)[a] - normal(behind)[a]) / (2 * h);
+      }
+      return divergence / 2;
+    };
+    const VoxelGrid grid = digitize(field, 81, 66, 49, [](int, int, int) { return std::uint8_t{1}; });
+    const Surface surface(grid, ShellPolicy::shell26);
+    const auto& shell = surface.shell();
+    const detail::ShellRows rows(surface);
+    std::vector<Vec3> normals;
+    for (const auto& v : shell) normals.push_back(normal({v[0] + 0.5, v[1] + 0.5, v[2] + 0.5}));
+    for (const double radius : detail::wide_lean_radii) {
+      SCOPED_TRACE(testing::Message() << (c.sphere ? "sphere" : "ellipsoid") << " r " << radius);
+      const detail::WideCurvatureFit fit(radius);
+      double error = 0, size = 0;
+      std::size_t found = 0;
+      for (std::size_t k = 0; k < shell.size(); ++k) {
+        Vec3 g;
+        if (!fit.gradient(rows, normals, k, g)) continue;
+        ++found;
+        const Vec3 p{shell[k][0] + 0.5, shell[k][1] + 0.5, shell[k][2] + 0.5}, n = normals[k];
+        Vec3 truth;
+        for (int a = 0; a < 3; ++a) {
+          Vec3 ahead = p, behind = p;
+          ahead[a] += 0.1, behind[a] -= 0.1;
+          truth[a] = (curvature(ahead) - curvature(behind)) / 0.2;
+        }
+        const double along = detail::dot(truth, n);
+        for (int a = 0; a < 3; ++a) truth[a] -= along * n[a];
+        const Vec3 miss{g[0] - truth[0], g[1] - truth[1], g[2] - truth[2]};
+        error += std::sqrt(detail::dot(miss, miss)), size += std::sqrt(detail::dot(truth, truth));
+      }
+      if (c.sphere) {
+        // The centres' scatter about the surface leaves a gradient of 0.00023–0.00025 (a turn of
+        // 0.04° at σ = 1.77) where half the voxels find one.
+        EXPECT_LT(error, 4e-4 * static_cast<double>(found));
+      } else {
+        // Measured 0.00019 and 0.00024 off, the truth's gradient being 0.0013.
+        EXPECT_GT(found, 9 * shell.size() / 10);
+        EXPECT_LT(error, 0.25 * size);
+      }
+    }
+  }
+  // Next to an edge of a 20³ cube, in the middle of a face: within 6 of the edge, not one face.
+  const Surface cube(box(24, 2, 22), ShellPolicy::shell26);
+  const detail::ShellRows rows(cube);
+  std::vector<Vec3> normals;
+  for (const auto& v : cube.shell()) {
+    Vec3 n{0, 0, 0};
+    for (int a = 0; a < 3; ++a) n[a] = v[a] == 2 ? -1.0 : v[a] == 21 ? 1.0 : 0.0;
+    normals.push_back(detail::normalized_or_zero(n));
+  }
+  const detail::WideCurvatureFit six(6);
+  EXPECT_TRUE(six.one_face(rows, normals, static_cast<std::size_t>(rows.find(11, 11, 21))));
+  EXPECT_FALSE(six.one_face(rows, normals, static_cast<std::size_t>(rows.find(11, 16, 21))));
+  Vec3 g;
+  EXPECT_FALSE(six.gradient(rows, normals, static_cast<std::size_t>(rows.find(11, 11, 21)), g));  // flat
 }
 
 // `default`'s normals of a 20³ cube (cells 2 to 21 of a 24³ grid), with its shell in the same order.

@@ -458,12 +458,32 @@ Normals estimate_default(const Surface& surface, std::span<const std::array<int,
   // 1.24°, ellipsoids 1.17 → 1.14°, capsules 1.365 → 1.345°, superellipsoids 1.545 → 1.531° (RA2
   // excess 0.302 → 0.2997), bowls 1.52 → 1.50°, and alike on seeds 1–7 and at r = 1.7, 5 and 8;
   // the meshes' RA2 excess 5.277 → 5.282 (held-out 7.317 → 7.321, 6.216 → 6.217), flips the same.
+  // Where a wider ball (8, else 6) is one face, the curvature's gradient comes instead from a
+  // cubic height field fitted to the smoothed normals over it (WideCurvatureFit), which sees past
+  // the blur and the shared noise of the curvatures. Measured (session 20, `voxnorm eval`):
+  // spheres 0.724 → 0.689°, tori 1.240 → 1.213°, ellipsoids 1.138 → 1.115°, capsules 1.345 →
+  // 1.339°, superellipsoids 1.531 → 1.467° (RA2 excess 0.2997 → 0.280), each of them lower on
+  // each of seeds 1–7 too (superellipsoids' excess at seed 3 0.350 → 0.334); bowls, slabs and
+  // the cube the same; the meshes' RA2 excess 5.282 → 5.283, held-out 7.321 → 7.334 and 6.217 →
+  // 6.213, flips the same. At r = 5 ellipsoids, capsules and cube edges are worse (1.230 →
+  // 1.252°, 1.377 → 1.423°, 0.257 → 0.288°), spheres and superellipsoids better.
+  const detail::WideCurvatureFit wide[] = {detail::WideCurvatureFit(detail::wide_lean_radii[0]),
+                                           detail::WideCurvatureFit(detail::wide_lean_radii[1])};
+  detail::HugeVector<Vec3> wide_gradients(shell.size());
+  detail::HugeVector<char> has_wide_gradient(shell.size(), 0);
   detail::parallel_for(shell.size(), options.threads, 256, [&](std::size_t begin, std::size_t end) {
     detail::FeatureSmoothing::RowCache cache;
     for (std::size_t k = begin; k < end; ++k) {
       if (estimates[k].lean == 0) continue;
       const double h = smoothing.normals_curvature(rows, smoothed_shell, k, &cache);
       if (!std::isnan(h)) estimates[k].curvature = h;
+      if (near_edge[k] || estimates[k].disagreement == 0) continue;  // no lean comes off there
+      if (!wide[1].one_face(rows, smoothed_shell, k)) continue;      // nor is the wider ball one
+      for (const auto& ball : wide)
+        if (ball.gradient(rows, smoothed_shell, k, wide_gradients[k])) {
+          has_wide_gradient[k] = 1;
+          break;
+        }
     }
   });
   smoothing.correct_leans(estimates);
@@ -472,8 +492,11 @@ Normals estimate_default(const Surface& surface, std::span<const std::array<int,
     for (std::size_t k = begin; k < end; ++k) {
       if (estimates[k].lean == 0 || near_edge[k] == 2) continue;
       const bool refitted = near_edge[k] && !estimates[k].finest;
+      const double disagreement = estimates[k].disagreement;
       const Vec3 smoothed =
-          smoothing.take_off_lean(rows, first, k, estimates[k].disagreement, smoothed_shell[k], &cache);
+          has_wide_gradient[k]
+              ? smoothing.take_off_lean_along(k, disagreement, smoothed_shell[k], wide_gradients[k])
+              : smoothing.take_off_lean(rows, first, k, disagreement, smoothed_shell[k], &cache);
       smoothed_shell[k] = refitted ? detail::refit_to_face(face_fits[k], smoothed) : smoothed;
     }
   });

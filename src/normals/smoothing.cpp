@@ -8,6 +8,7 @@
 // more is taken off (correct_leans, lean_off).
 #include "smoothing.hpp"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -249,6 +250,124 @@ Vec3 FeatureSmoothing::take_off_lean(const ShellRows& rows, std::span<const Vec3
                      : lean_gathered<false>(rows, normals, i, lean, smoothed, cache);
   }
   return lean_walk(rows, normals, i, lean, smoothed);
+}
+
+WideCurvatureFit::WideCurvatureFit(double radius)
+    : reach_(static_cast<int>(std::floor(std::min(radius, (ShellRows::window_cells - 1) / 2.0)))),
+      cos_edge_(std::cos(feature_edge_deg * M_PI / 180)) {
+  const double r = std::min(radius, (ShellRows::window_cells - 1) / 2.0), sigma = r / 2;
+  for (int dz = -reach_; dz <= reach_; ++dz)
+    for (int dy = -reach_; dy <= reach_; ++dy) {
+      const double rest = r * r - dy * dy - dz * dz;
+      half_width_.push_back(rest < 0 ? -1 : static_cast<int>(std::floor(std::sqrt(rest))));
+    }
+  for (int d2 = 0; d2 <= 3 * reach_ * reach_; ++d2) weight_.push_back(std::exp(-d2 / (2 * sigma * sigma)));
+}
+
+template <bool Lattice, typename Visit>
+bool WideCurvatureFit::for_ball(const ShellRows& rows, const std::array<int, 3>& p, Visit visit) const {
+  const int side = 2 * reach_ + 1;
+  for (int dz = std::max(-reach_, -p[2]); dz <= std::min(reach_, rows.nz() - 1 - p[2]); ++dz) {
+    if (Lattice && ((p[2] + dz) & 1)) continue;
+    for (int dy = std::max(-reach_, -p[1]); dy <= std::min(reach_, rows.ny() - 1 - p[1]); ++dy) {
+      if (Lattice && ((p[1] + dy) & 1)) continue;
+      const int half = half_width_[static_cast<std::size_t>((dz + reach_) * side + dy + reach_)];
+      if (half < 0) continue;
+      const std::size_t r = rows.row(p[1] + dy, p[2] + dz);
+      std::uint64_t run = rows.window_in(r, p[0] - half) & ((std::uint64_t{1} << (2 * half + 1)) - 1);
+      for (std::size_t j = rows.first_in(r, p[0] - half); run; run &= run - 1, ++j) {
+        const int dx = std::countr_zero(run) - half;
+        if (Lattice && ((p[0] + dx) & 1)) continue;
+        if (!visit(j, dx, dy, dz)) return false;
+      }
+    }
+  }
+  return true;
+}
+
+bool WideCurvatureFit::one_face(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i) const {
+  const Vec3& n = normals[i];
+  return for_ball<false>(rows, rows.shell()[i],
+                         [&](std::size_t j, int, int, int) { return dot(normals[j], n) >= cos_edge_; });
+}
+
+bool WideCurvatureFit::gradient(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,
+                                Vec3& gradient) const {
+  const Vec3& n = normals[i];
+  Vec3 e1, e2;
+  tangent_frame(n, e1, e2);
+  // Σ w·uᵃvᵇ (a + b ≤ 4), Σ w·h_u·uᵃvᵇ and Σ w·h_v·uᵃvᵇ (a + b ≤ 2), Σ w·(h_u² + h_v²), Σ w, Σ w².
+  double s[5][5] = {}, pu[3][3] = {}, pv[3][3] = {}, slopes = 0, total = 0, squares = 0;
+  std::size_t count = 0;
+  const bool one_face = for_ball<true>(rows, rows.shell()[i], [&](std::size_t j, int dx, int dy, int dz) {
+    const Vec3& m = normals[j];
+    const double along = dot(m, n);
+    if (!(along >= cos_edge_)) return false;  // not one face: the walk stops
+    const double w = weight_[static_cast<std::size_t>(dx * dx + dy * dy + dz * dz)];
+    const double u = dx * e1[0] + dy * e1[1] + dz * e1[2], v = dx * e2[0] + dy * e2[1] + dz * e2[2];
+    const double inverse = -1 / along;
+    const double hu = dot(m, e1) * inverse, hv = dot(m, e2) * inverse;  // the height's slopes
+    const double wu = w * u, wv = w * v, wuu = wu * u, wuv = wu * v, wvv = wv * v;
+    const double wuuu = wuu * u, wuuv = wuu * v, wuvv = wuv * v, wvvv = wvv * v;
+    s[0][0] += w, s[1][0] += wu, s[0][1] += wv, s[2][0] += wuu, s[1][1] += wuv, s[0][2] += wvv;
+    s[3][0] += wuuu, s[2][1] += wuuv, s[1][2] += wuvv, s[0][3] += wvvv;
+    s[4][0] += wuuu * u, s[3][1] += wuuu * v, s[2][2] += wuuv * v, s[1][3] += wuvv * v, s[0][4] += wvvv * v;
+    pu[0][0] += w * hu, pu[1][0] += wu * hu, pu[0][1] += wv * hu;
+    pu[2][0] += wuu * hu, pu[1][1] += wuv * hu, pu[0][2] += wvv * hu;
+    pv[0][0] += w * hv, pv[1][0] += wu * hv, pv[0][1] += wv * hv;
+    pv[2][0] += wuu * hv, pv[1][1] += wuv * hv, pv[0][2] += wvv * hv;
+    slopes += w * (hu * hu + hv * hv), total += w, squares += w * w;
+    ++count;
+    return true;
+  });
+  if (!one_face || count < min_voxels) return false;
+  // The parameters (a₁, a₂, b₂₀, b₁₁, b₀₂, c₃₀, c₂₁, c₁₂, c₀₃) of h = a₁u + a₂v + b₂₀u² + b₁₁uv +
+  // b₀₂v² + c₃₀u³ + c₂₁u²v + c₁₂uv² + c₀₃v³; each slope is a sum of monomials k·uᵃvᵇ in them.
+  struct Term {
+    double k;
+    int a, b;
+  };
+  static constexpr Term none{0, 0, 0};
+  static constexpr Term along_u[9] = {{1, 0, 0}, none,      {2, 1, 0}, {1, 0, 1}, none,
+                                      {3, 2, 0}, {2, 1, 1}, {1, 0, 2}, none};  // h_u
+  static constexpr Term along_v[9] = {none, {1, 0, 0}, none,      {1, 1, 0}, {2, 0, 1},
+                                      none, {1, 2, 0}, {2, 1, 1}, {3, 0, 2}};  // h_v
+  Eigen::Matrix<double, 9, 9> normal;
+  Eigen::Matrix<double, 9, 1> right;
+  for (int p = 0; p < 9; ++p) {
+    for (int q = 0; q < 9; ++q) {
+      const Term &up = along_u[p], &uq = along_u[q], &vp = along_v[p], &vq = along_v[q];
+      normal(p, q) = up.k * uq.k * s[up.a + uq.a][up.b + uq.b] + vp.k * vq.k * s[vp.a + vq.a][vp.b + vq.b];
+    }
+    right(p) = along_u[p].k * pu[along_u[p].a][along_u[p].b] + along_v[p].k * pv[along_v[p].a][along_v[p].b];
+  }
+  const Eigen::LDLT<Eigen::Matrix<double, 9, 9>> solver(normal);
+  if (solver.info() != Eigen::Success || !solver.isPositive()) return false;
+  const Eigen::Matrix<double, 9, 1> x = solver.solve(right);
+  // g = J x; its variance: the residual per weight and per slope × J (normal)⁻¹ Jᵀ × Σw²/Σw.
+  Eigen::Matrix<double, 9, 2> jt = Eigen::Matrix<double, 9, 2>::Zero();
+  jt(5, 0) = -3, jt(7, 0) = -1, jt(6, 1) = -1, jt(8, 1) = -3;
+  const Eigen::Matrix<double, 2, 1> g = jt.transpose() * x;
+  const double residual = std::max(0.0, slopes - x.dot(right));
+  const double spread = (jt.transpose() * solver.solve(jt)).trace();
+  const double variance = residual / (2 * total) * spread * squares / total;
+  const double gg = g.squaredNorm();
+  if (!x.allFinite() || !(gg > variance)) return false;
+  const double shrink = 1 - variance / gg;
+  for (int a = 0; a < 3; ++a) gradient[a] = shrink * (g(0) * e1[a] + g(1) * e2[a]);
+  return true;
+}
+
+Vec3 FeatureSmoothing::take_off_lean_along(std::size_t i, double disagreement, const Vec3& smoothed,
+                                           const Vec3& gradient) const {
+  const double share = this->share(disagreement);
+  double f = share == 0 ? 0.0 : lean_of(i, share);
+  if (f == 0) return smoothed;
+  const double turn = f * std::sqrt(dot(gradient, gradient));
+  if (turn > max_lean_turn) f *= max_lean_turn / turn;
+  return unit_sum_or(
+      Vec3{smoothed[0] - f * gradient[0], smoothed[1] - f * gradient[1], smoothed[2] - f * gradient[2]},
+      smoothed);
 }
 
 Vec3 FeatureSmoothing::smooth(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i,

@@ -189,6 +189,11 @@ class FeatureSmoothing {
   Vec3 take_off_lean(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i, double disagreement,
                      const Vec3& smoothed, RowCache* cache = nullptr) const;
 
+  // `smoothed` turned against `gradient` (WideCurvatureFit's) by shell voxel i's lean, as
+  // take_off_lean turns it: FirstEstimate::lean × share(disagreement), at most max_lean_turn.
+  Vec3 take_off_lean_along(std::size_t i, double disagreement, const Vec3& smoothed,
+                           const Vec3& gradient) const;
+
  private:
   double angular(double one_minus_cos) const;
   // The neighbours' say: where every scale gave the same normal (a flat face, away from its
@@ -382,6 +387,45 @@ struct FaceFit {
 };
 FaceFit fit_face(const FeatureSmoothing::FaceSums& face);
 Vec3 refit_to_face(const FaceFit& fit, const Vec3& smoothed);
+
+// The gradient of the mean curvature along the surface at a shell voxel, for the lean that
+// FeatureSmoothing::take_off_lean_along takes off, fitted over a wide ball (estimate.cpp: of 8, else 6)
+// in one step: the height field over the voxel's tangent plane as a cubic (h = a·t + tᵀBt + the
+// four cubic terms, t = (u, v)), whose slopes are matched to the neighbours' normals by least
+// squares, weighted by distance as the smoothing is (σ = radius/2); ∇H is then −(3c₃₀ + c₁₂,
+// c₂₁ + 3c₀₃), the slope of −Δh/2 at the voxel. The lean fit of correct_leans takes the slope
+// of a plane through curvatures that are themselves read over a ball of 4, blurred (on the
+// superellipsoids' rolls, where that ball leaves the face and the moments' curvature is taken,
+// by 0.02–0.05 at H 0.03–0.25) and noisy alike between neighbours; this sees farther and reads
+// the third derivative off the normals directly. The fit reads only the ball's voxels whose x,
+// y and z are all even (an eighth of them). Measured in session 20 (`voxnorm eval`), it is
+// within 0.006° of the fit from all of them on each smooth family, and all of them took the
+// 10⁶-voxel sphere from 1.8 to 4.2 s (measured with an earlier version of the walk).
+class WideCurvatureFit {
+ public:
+  explicit WideCurvatureFit(double radius);
+  // Whether the ball is one face: every normal in it within feature_edge_deg of the voxel's, the
+  // other side of a thin part included (told at the first one that is not).
+  bool one_face(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i) const;
+  // The gradient at shell voxel i from `normals` (the smoothed ones, each shell voxel's). False,
+  // and nothing to use, where the ball's even voxels are not one face, are fewer than min_voxels, or where
+  // the gradient is within its own noise (|g|² ≤ var(g), from the fit's residual, as in the lean fit); else
+  // the gradient, shrunk as the lean fit shrinks its own: g·(1 − var(g)/|g|²).
+  bool gradient(const ShellRows& rows, std::span<const Vec3> normals, std::size_t i, Vec3& gradient) const;
+  static constexpr std::size_t min_voxels = 12;
+
+ private:
+  // visit(j, dx, dy, dz) for the ball's shell voxels (with Lattice, those with x, y and z even),
+  // row by row, until a visit returns false (then false).
+  template <bool Lattice, typename Visit>
+  bool for_ball(const ShellRows& rows, const std::array<int, 3>& p, Visit visit) const;
+  int reach_;
+  double cos_edge_;
+  std::vector<int> half_width_;  // by row offset (dz, dy), −1 where the row misses the ball
+  std::vector<double> weight_;   // by squared distance
+};
+// The balls of WideCurvatureFit in estimate.cpp, the wider tried first.
+inline constexpr double wide_lean_radii[2] = {8, 6};
 
 inline double FeatureSmoothing::angular(double one_minus_cos) const {
   // exp(−t) for t = (1 − cos θ)/(1 − cos σ), from a table with linear interpolation (relative

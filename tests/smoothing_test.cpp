@@ -14,6 +14,19 @@
 namespace voxnorm {
 namespace {
 
+// Half the divergence of a unit normal field at p (central differences of step h): the mean
+// curvature of the surface through p that the field is normal to (> 0 where convex).
+template <typename UnitNormal>
+double half_divergence(const UnitNormal& unit_normal, const Vec3& p, double h) {
+  double divergence = 0;
+  for (int a = 0; a < 3; ++a) {
+    Vec3 ahead = p, behind = p;
+    ahead[a] += h, behind[a] -= h;
+    divergence += (unit_normal(ahead)[a] - unit_normal(behind)[a]) / (2 * h);
+  }
+  return divergence / 2;
+}
+
 VoxelGrid box(int n, int lo, int hi) {
   VoxelGrid g(n, n, n);
   for (int z = lo; z < hi; ++z)
@@ -412,19 +425,10 @@ TEST(FeatureSmoothing, TakesOffTheRightLeanGivenTheTrueCurvature) {
     for (std::size_t k = 0; k < shell.size(); ++k)
       smoothed[k] = plain.smooth(rows, first, k, estimates[k].disagreement);
     auto true_unit = [&](const Vec3& p) { return detail::normalized_or_zero(shape.truth(p)); };
-    auto true_curvature = [&](const Vec3& p) {
-      constexpr double h = 1e-3;
-      double divergence = 0;
-      for (int a = 0; a < 3; ++a) {
-        Vec3 ahead = p, behind = p;
-        ahead[a] += h, behind[a] -= h;
-        divergence += (true_unit(ahead)[a] - true_unit(behind)[a]) / (2 * h);
-      }
-      return divergence / 2;
-    };
     std::vector<double> curvatures(shell.size());
     for (std::size_t k = 0; k < shell.size(); ++k)
-      curvatures[k] = true_curvature({shell[k][0] + 0.5, shell[k][1] + 0.5, shell[k][2] + 0.5});
+      curvatures[k] =
+          half_divergence(true_unit, {shell[k][0] + 0.5, shell[k][1] + 0.5, shell[k][2] + 0.5}, 1e-3);
     std::vector<double> mean_error;  // per share of the lean taken off
     const double shares[] = {0.0, 0.5, 1.0, 2.0};
     for (const double share : shares) {
@@ -479,16 +483,7 @@ TEST(WideCurvatureFit, FindsTheGradientOfTheMeanCurvatureFromTheNormals) {
       for (int a = 0; a < 3; ++a) g[a] = (p[a] - centre[a]) / (c.axes[a] * c.axes[a]);
       return detail::normalized_or_zero(g);
     };
-    auto curvature = [&](const Vec3& p) {
-      constexpr double h = 1e-4;
-      double divergence = 0;
-      for (int a = 0; a < 3; ++a) {
-        Vec3 ahead = p, behind = p;
-        ahead[a] += h, behind[a] -= h;
-        divergence += (normal(ahead)[a] - normal(behind)[a]) / (2 * h);
-      }
-      return divergence / 2;
-    };
+    auto curvature = [&](const Vec3& p) { return half_divergence(normal, p, 1e-4); };
     const VoxelGrid grid = digitize(field, 81, 66, 49, [](int, int, int) { return std::uint8_t{1}; });
     const Surface surface(grid, ShellPolicy::shell26);
     const auto& shell = surface.shell();

@@ -77,6 +77,20 @@ TEST(Estimators, NoFlipsAtTheTsPresetRadius) {
     EXPECT_LE(best.mean, 5.0);
   }
   EXPECT_EQ(stats_for(NormalMethod::pca, "sphere R10", nullptr, 1.7).flips, 0u);
+  // There the finest scale (σ = 0.42) weighs little but the 26 neighbours: in a wall 2 voxels
+  // thick its first moment is next to nothing, and its covariance, though with no clear thin
+  // direction, holds the wall's plane. A first version of session 21's rule for acute edges
+  // (MomentScale::normal_from) took the moment there too: this slab 0.11° → 0.68°.
+  NormalOptions ts;
+  ts.radius = 1.7;
+  for (const TruthShape& s : standard_shapes(false)) {
+    if (s.name != "slab t2") continue;
+    const ErrorStats slab = error_stats(shape_errors(s, ts));
+    std::printf("default on slab t2 at r = 1.7: mean %.2f\n", slab.mean);
+    EXPECT_LE(slab.mean, 0.3);
+    return;
+  }
+  FAIL() << "no slab t2";
 }
 
 // Beyond the default radius the orientation ball reaches across a bowl's wall: a voxel that
@@ -187,6 +201,67 @@ TEST(Estimators, DefaultFacesTheAirItTouches) {
       ASSERT_EQ(rows.size(), 1u);
       EXPECT_EQ(rows[0].raw.flips, 0u) << "seed " << seed;
     }
+}
+
+// A truncated cone, radius 10 at its base and `top` at its top, 20 high, turned by a random
+// rotation and placed off the grid: its base rim is an acute edge (the faces' normals 101–109°
+// apart), where the truth is the nearest face's normal (the gradient of the distance).
+TruthShape cone(double top, std::mt19937& rng) {
+  std::normal_distribution<double> gauss(0, 1);
+  double q[4] = {gauss(rng), gauss(rng), gauss(rng), gauss(rng)};
+  const double length = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  for (double& c : q) c /= length;
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  const std::array<double, 9> r = {1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
+                                   2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                                   2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
+  std::uniform_real_distribution<double> offset(0, 1);
+  const Vec3 centre{28 + offset(rng), 28 + offset(rng), 28 + offset(rng)};
+  auto local = [r, centre](const Vec3& p) {  // rᵀ (p − centre)
+    const Vec3 d{p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]};
+    return Vec3{r[0] * d[0] + r[3] * d[1] + r[6] * d[2], r[1] * d[0] + r[4] * d[1] + r[7] * d[2],
+                r[2] * d[0] + r[5] * d[1] + r[8] * d[2]};
+  };
+  auto distance = [top](const Vec3& p) {  // in the cone's frame: axis z, base at z = −10
+    const double slope = (10 - top) / 20, radius = 10 - slope * (p[2] + 10);
+    return std::max((std::hypot(p[0], p[1]) - radius) / std::sqrt(1 + slope * slope), std::abs(p[2]) - 10);
+  };
+  TruthShape s;
+  s.family = "cone";
+  s.name = "cone 10 to " + std::to_string(int(top));
+  s.grid = digitize([&](const Vec3& p) { return distance(local(p)); }, 56, 56, 56,
+                    [](int, int, int) { return std::uint8_t{1}; });
+  s.truth = [r, local, distance](const Vec3& p) {
+    const Vec3 l = local(p);
+    Vec3 g;
+    for (int k = 0; k < 3; ++k) {
+      Vec3 a = l, b = l;
+      a[k] += 1e-4, b[k] -= 1e-4;
+      g[k] = distance(a) - distance(b);
+    }
+    return Vec3{r[0] * g[0] + r[1] * g[1] + r[2] * g[2], r[3] * g[0] + r[4] * g[1] + r[5] * g[2],
+                r[6] * g[0] + r[7] * g[1] + r[8] * g[2]};
+  };
+  return s;
+}
+
+// At an acute edge the covariance of a voxel's neighbourhood has no thin direction, and its axis
+// runs across the wedge, from one face toward the other, about 90° from the first moment: not
+// the plane of a thin part. Until session 21 `default` blended it in there, and took it alone
+// where it fell on the far side of the moment: on these cones, 7 rim voxels up to 132° from the
+// nearest face (`cubed` and `gaussian` had none, `covariance` 58). Since, the first moment
+// alone where the axis is so placed (MomentScale::normal_from): none, at most 82°.
+TEST(Estimators, DefaultTakesNoAxisAcrossAnAcuteEdge) {
+  std::mt19937 rng(21);
+  std::vector<TruthShape> cones;
+  for (int placement = 0; placement < 4; ++placement)
+    for (const double top : {3.0, 6.0}) cones.push_back(cone(top, rng));
+  const NormalMethod best[] = {NormalMethod::best};
+  const std::vector<EvaluationRow> rows = evaluate(cones, best, 3.54);
+  ASSERT_EQ(rows.size(), 1u);
+  std::printf("default on 8 cones: mean %.2f, max %.1f, flips %zu\n", rows[0].raw.mean, rows[0].raw.max,
+              rows[0].raw.flips);
+  EXPECT_EQ(rows[0].raw.flips, 0u);
 }
 
 // A plane a few degrees off an axis is digitized as terraces longer than any moment scale

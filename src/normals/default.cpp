@@ -478,7 +478,25 @@ class MomentScale {
     // the 29 held-out meshes 351 → 341, the same at r = 5 to 12; bowls 1.59 → 1.61°.
     if (!gathered) outside_->gather_neighbours(x, y, z, outside);
     gathered = true;
-    const Vec3 axis = smallest_eigenvector(covariance);
+    double smallest = 0, middle = 0;
+    const Vec3 axis = smallest_eigenvector(covariance, &smallest, &middle);
+    // Where the covariance has no thin direction (its two smallest variances within a quarter of
+    // each other) and its axis is more than 60° from the first moment's, the neighbourhood is not
+    // a thin part the voxel lies on but an acute edge (a wedge whose axis runs across it, from
+    // one face to the other) or a rod (whose axis is any direction of its cross-section): the
+    // first moment alone, where it has a share at all (with none, as at the finest scale of the
+    // TS preset in a wall 2 voxels thick, it is next to nothing and the axis still holds the
+    // wall's plane: taking the moment there too, that slab measured 0.11° → 0.68°). Until
+    // session 21 the axis entered there too, and where it fell on the other side of the moment
+    // it was taken alone: on cones whose base rim is acute, rim voxels faced up to 143° from the
+    // nearest face (Estimators.DefaultTakesNoAxisAcrossAnAcuteEdge). Measured (session 21):
+    // flips on the shared meshes 78 → 72, on the held-out ones 195 → 181 and 137 → 121, their
+    // RA2 excess 5.283 the same, 7.334 → 7.340 and 6.213 → 6.215; the evaluation's shapes
+    // within 0.005° on every family, seeds 1–7 (no flips) and r = 1.7, 5 and 8 (cube corners
+    // at r = 5 2.37° → 1.53°, edges at r = 8 0.40° → 0.34°); rods 1.5–3 voxels in radius
+    // 4.98° → 4.79°.
+    if (blend > 0 && smallest > no_thin_direction * middle && std::abs(dot(axis, mass_normal)) < 0.5)
+      return mass_normal;
     const Vec3 reversed{-axis[0], -axis[1], -axis[2]};
     const double along = dot(axis, mass_normal);
     const int side = side_of_neighbours(outside.neighbours, axis);
@@ -492,6 +510,8 @@ class MomentScale {
     const Vec3 n = normalized_or_zero(mixed);
     return n == Vec3{0, 0, 0} ? local_mass_fallback(surface_, x, y, z) : n;
   }
+
+  static constexpr double no_thin_direction = 0.75;  // smallest ÷ middle variance, see normal_from
 
   // Whether the weight is a sampled Gaussian (σ below small_sigma), whose moments give the
   // smoothed occupancy's derivatives exactly: ∇f = M1/σ², ∇²f = M2/σ⁴ − M0·I/σ².

@@ -16,7 +16,7 @@ struct EvalArgs {
   double range = 3.54;
   std::string meshes;
   int resolution = 64;
-  bool json = false, markdown = false, fast = false;
+  bool json = false, markdown = false, fast = false, extra = false;
   std::uint32_t seed = standard_shapes_seed;
 };
 
@@ -58,6 +58,10 @@ void print_markdown(const std::vector<EvaluationRow>& rows, const EvalArgs& a, c
       << "an edge, edges to the edge bisector, corners to the corner bisector), capsules (radius 5-12, axis\n"
       << "3R), superellipsoids (|x/a|^p + |y/b|^p + |z/c|^p = 1, p 3-6, a box with rounded edges) and\n"
       << "tilted slabs (discs of radius 14 and thickness 2-8, the rim left out)";
+  if (a.extra)
+    out << ";\nbeyond the accuracy issue's families (`--extra`), boxes with rounded edges, cylinders with\n"
+        << "flat caps, truncated cones (an acute and an obtuse rim) and rods of radius 1.5-3, truth = the\n"
+        << "gradient of the exact distance (at a sharp edge the nearer face's normal)";
   if (!a.meshes.empty())
     out << ", and the closed meshes of `" << a.meshes << "` voxelized at " << a.resolution
         << " voxels on the longest axis, truth = nearest triangle's normal";
@@ -113,6 +117,8 @@ int run(const EvalArgs& a, const std::string& command) {
     }
   }
   std::vector<TruthShape> shapes = standard_shapes(a.fast, a.seed);
+  if (a.extra)
+    for (TruthShape& s : extra_shapes(a.fast, a.seed)) shapes.push_back(std::move(s));
   if (!a.meshes.empty()) {
     try {
       std::vector<std::filesystem::path> files;
@@ -178,6 +184,8 @@ void add_eval(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(8, 255))
       ->capture_default_str();
   cmd->add_flag("--fast", a->fast, "One small shape per family (seconds instead of a minute)");
+  cmd->add_flag("--extra", a->extra,
+                "Also shape families outside the accuracy targets: rounded boxes, cylinders, cones, rods");
   cmd->add_option("--seed", a->seed,
                   "Seed of the shapes' random rotations and sub-voxel offsets: the same shapes, placed anew")
       ->capture_default_str();
@@ -185,6 +193,7 @@ void add_eval(CLI::App& app, int& exit_code) {
   cmd->add_flag("--markdown", a->markdown, "The docs/accuracy.md page")->excludes(json);
   cmd->callback([a, &exit_code] {
     std::string command = "voxnorm eval --markdown";
+    if (a->extra) command += " --extra";
     if (!a->meshes.empty()) command += " --meshes " + a->meshes;
     if (a->range != 3.54) command += " --range " + fixed(a->range);
     if (a->seed != standard_shapes_seed) command += " --seed " + std::to_string(a->seed);

@@ -29,6 +29,11 @@ inline constexpr std::uint32_t standard_shapes_seed = 20071010;
 // The standard shape set, its random rotations and sub-voxel offsets drawn from `seed` (another
 // seed: the same shapes, placed anew). `fast` keeps one small instance per family (for tests).
 std::vector<TruthShape> standard_shapes(bool fast, std::uint32_t seed = standard_shapes_seed);
+// Shape families outside the accuracy issue's list, for telling whether a method generalizes
+// (`voxnorm eval --extra`): boxes with rounded edges, capped cylinders, truncated cones (an acute
+// and an obtuse rim) and rods 1.5–3 in radius, each from an exact distance, the truth its
+// gradient (at a sharp edge the nearer face's normal, as on a mesh). Placed at random from `seed`.
+std::vector<TruthShape> extra_shapes(bool fast, std::uint32_t seed = standard_shapes_seed);
 
 struct ErrorStats {
   std::size_t count = 0;

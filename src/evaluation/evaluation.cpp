@@ -329,6 +329,75 @@ std::vector<TruthShape> standard_shapes(bool fast, std::uint32_t seed) {
   return shapes;
 }
 
+namespace {
+std::string number(double v) {  // as %g
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+}  // namespace
+
+std::vector<TruthShape> extra_shapes(bool fast, std::uint32_t seed) {
+  std::mt19937 rng(seed ^ 0x5eed2021u);  // not the standard set's rotations
+  std::uniform_real_distribution<double> offset(0, 1);
+  std::vector<TruthShape> shapes;
+  // Each from an exact distance to its surface (negative inside); the truth is its gradient, the
+  // normal of the nearest face (at an edge, of whichever face is nearer).
+  auto add = [&](const std::string& family, const std::string& name, double extent,
+                 std::function<double(const Vec3&)> distance) {
+    const int size = static_cast<int>(2 * extent) + 10;
+    const Placed placed{random_rotation(rng),
+                        {size / 2.0 + offset(rng), size / 2.0 + offset(rng), size / 2.0 + offset(rng)}};
+    shapes.push_back(make(family, name, size, placed, distance, [distance](const Vec3& q) {
+      Vec3 g;
+      for (int k = 0; k < 3; ++k) {
+        Vec3 a = q, b = q;
+        a[k] += 1e-4, b[k] -= 1e-4;
+        g[k] = distance(a) - distance(b);
+      }
+      return g;
+    }));
+  };
+  // Boxes with edges rounded to a cylinder of radius r: the curvature jumps from 0 to 1/r.
+  const std::vector<std::array<double, 4>> boxes =
+      fast ? std::vector<std::array<double, 4>>{{10, 8, 6, 3}}
+           : std::vector<std::array<double, 4>>{
+                 {10, 8, 6, 3}, {14, 10, 8, 5}, {18, 14, 10, 8}, {8, 8, 8, 2}, {20, 12, 6, 4}};
+  for (const auto& [bx, by, bz, r] : boxes) {
+    const std::string name =
+        "rounded box " + number(bx) + "x" + number(by) + "x" + number(bz) + " r" + number(r);
+    add("rounded-box", name, std::hypot(bx, by, bz) + r, [bx, by, bz, r](const Vec3& q) {
+      const double dx = std::abs(q[0]) - bx, dy = std::abs(q[1]) - by, dz = std::abs(q[2]) - bz;
+      return std::hypot(std::max(dx, 0.0), std::max(dy, 0.0), std::max(dz, 0.0)) +
+             std::min(std::max({dx, dy, dz}), 0.0) - r;
+    });
+  }
+  // Cylinders of radius r, 2h long, with flat caps: right-angled rims.
+  const std::vector<std::array<double, 2>> cylinders =
+      fast ? std::vector<std::array<double, 2>>{{6, 10}}
+           : std::vector<std::array<double, 2>>{{6, 10}, {10, 6}, {16, 20}, {24, 8}};
+  for (const auto& [r, h] : cylinders) {
+    add("cylinder", "cylinder r" + number(r) + " h" + number(2 * h), std::hypot(r, h), [r, h](const Vec3& q) {
+      const double across = std::hypot(q[0], q[1]) - r, along = std::abs(q[2]) - h;
+      return std::min(std::max(across, along), 0.0) + std::hypot(std::max(across, 0.0), std::max(along, 0.0));
+    });
+  }
+  // Truncated cones, radius 10 at the base and `top` at the top, 20 high: the base rim is an
+  // acute edge (the faces' normals 101–109° apart), the top rim an obtuse one.
+  for (const double top : fast ? std::vector<double>{6} : std::vector<double>{3, 6}) {
+    add("cone", "cone 10 to " + std::to_string(int(top)), std::hypot(10.0, 10.0), [top](const Vec3& q) {
+      const double slope = (10 - top) / 20, radius = 10 - slope * (q[2] + 10);
+      return std::max((std::hypot(q[0], q[1]) - radius) / std::sqrt(1 + slope * slope), std::abs(q[2]) - 10);
+    });
+  }
+  // Rods: capsules of radius 1.5–3 around a segment 30 long (thin parts, as barrels and masts).
+  for (const double r : fast ? std::vector<double>{2.5} : std::vector<double>{1.5, 2, 2.5, 3}) {
+    add("rod", "rod r" + number(r), 15 + r,
+        [r](const Vec3& q) { return std::hypot(q[0], q[1], q[2] - std::clamp(q[2], -15.0, 15.0)) - r; });
+  }
+  return shapes;
+}
+
 ErrorStats error_stats(std::vector<double> e) {
   ErrorStats s;
   s.count = e.size();

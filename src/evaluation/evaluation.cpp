@@ -363,7 +363,9 @@ std::vector<TruthShape> extra_shapes(bool fast, std::uint32_t seed) {
       fast ? std::vector<std::array<double, 4>>{{10, 8, 6, 3}}
            : std::vector<std::array<double, 4>>{
                  {10, 8, 6, 3}, {14, 10, 8, 5}, {18, 14, 10, 8}, {8, 8, 8, 2}, {20, 12, 6, 4}};
-  for (const auto& [bx, by, bz, r] : boxes) {
+  for (const auto& box : boxes) {
+    // Named copies, not a structured binding: Clang 14 cannot capture bindings in a lambda.
+    const double bx = box[0], by = box[1], bz = box[2], r = box[3];
     const std::string name =
         "rounded box " + number(bx) + "x" + number(by) + "x" + number(bz) + " r" + number(r);
     add("rounded-box", name, std::hypot(bx, by, bz) + r, [bx, by, bz, r](const Vec3& q) {
@@ -376,7 +378,8 @@ std::vector<TruthShape> extra_shapes(bool fast, std::uint32_t seed) {
   const std::vector<std::array<double, 2>> cylinders =
       fast ? std::vector<std::array<double, 2>>{{6, 10}}
            : std::vector<std::array<double, 2>>{{6, 10}, {10, 6}, {16, 20}, {24, 8}};
-  for (const auto& [r, h] : cylinders) {
+  for (const auto& cylinder : cylinders) {
+    const double r = cylinder[0], h = cylinder[1];
     add("cylinder", "cylinder r" + number(r) + " h" + number(2 * h), std::hypot(r, h), [r, h](const Vec3& q) {
       const double across = std::hypot(q[0], q[1]) - r, along = std::abs(q[2]) - h;
       return std::min(std::max(across, along), 0.0) + std::hypot(std::max(across, 0.0), std::max(along, 0.0));

@@ -123,7 +123,7 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
     if (family == "cube-edge") continue;  // sharp edges have no target (reported apart)
     // Superellipsoids were at the 0.3° on RA2 until session 20 (0.2997 in session 19, 0.302
     // before, 0.33 until session 16), 0.280 since its wide fit of the curvature's gradient
-    // (WideCurvatureFit); on other placements they still miss it once (0.338 at --seed 3).
+    // (WideCurvatureFit); on other placements they still miss it once (0.334 at --seed 3).
     EXPECT_LE(r.ra2.mean - r.ra2_floor, 0.3);
     EXPECT_LE(r.ts.mean - r.ts_floor, 0.3);
   }

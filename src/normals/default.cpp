@@ -467,17 +467,6 @@ class MomentScale {
       const int a = pairs[k][0], b = pairs[k][1];
       covariance[3 * a + b] = covariance[3 * b + a] = m.second[k] / m.mass - mean[a] * mean[b];
     }
-    // The sign: where the air the voxel touches lies on one side of the plane, clearly along its
-    // normal, that side (side_of_neighbours), never the mass moment's: on a shell a few voxels
-    // thick the moment leans toward the convex side whichever side the voxel is on. Where that
-    // air does not tell (it lies on both sides, a part one voxel thick, or in the plane, the rim
-    // of a plate or a blade's edge), the first moment does: it points away from the solid the
-    // weight sees, so its side of the plane holds less of it. The ball's outside cells decide
-    // only what neither does (a moment in the plane). Measured (session 10) against the ball's
-    // cells deciding both of those cases: flips on the shared meshes 97 → 79 (rotor 55 → 39), on
-    // the 29 held-out meshes 351 → 341, the same at r = 5 to 12; bowls 1.59 → 1.61°.
-    if (!gathered) outside_->gather_neighbours(x, y, z, outside);
-    gathered = true;
     double smallest = 0, middle = 0;
     const Vec3 axis = smallest_eigenvector(covariance, &smallest, &middle);
     // Where the covariance has no thin direction (its two smallest variances within a quarter of
@@ -494,9 +483,22 @@ class MomentScale {
     // RA2 excess 5.283 the same, 7.334 → 7.340 and 6.213 → 6.215; the evaluation's shapes
     // within 0.005° on every family, seeds 1–7 (no flips) and r = 1.7, 5 and 8 (cube corners
     // at r = 5 2.37° → 1.53°, edges at r = 8 0.40° → 0.34°); rods 1.5–3 voxels in radius
-    // 4.98° → 4.79°.
+    // 4.98° → 4.79° (a throwaway driver's; on `voxnorm eval --extra`, the standard placement and
+    // seeds 1–3: no flips on the cones, 6, 0, 2 and 5 before; rods 4.44–4.79° → 4.16–4.62°). The
+    // orientation's neighbours are gathered only past this point.
     if (blend > 0 && smallest > no_thin_direction * middle && std::abs(dot(axis, mass_normal)) < 0.5)
       return mass_normal;
+    // The sign: where the air the voxel touches lies on one side of the plane, clearly along its
+    // normal, that side (side_of_neighbours), never the mass moment's: on a shell a few voxels
+    // thick the moment leans toward the convex side whichever side the voxel is on. Where that
+    // air does not tell (it lies on both sides, a part one voxel thick, or in the plane, the rim
+    // of a plate or a blade's edge), the first moment does: it points away from the solid the
+    // weight sees, so its side of the plane holds less of it. The ball's outside cells decide
+    // only what neither does (a moment in the plane). Measured (session 10) against the ball's
+    // cells deciding both of those cases: flips on the shared meshes 97 → 79 (rotor 55 → 39), on
+    // the 29 held-out meshes 351 → 341, the same at r = 5 to 12; bowls 1.59 → 1.61°.
+    if (!gathered) outside_->gather_neighbours(x, y, z, outside);
+    gathered = true;
     const Vec3 reversed{-axis[0], -axis[1], -axis[2]};
     const double along = dot(axis, mass_normal);
     const int side = side_of_neighbours(outside.neighbours, axis);

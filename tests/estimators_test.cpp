@@ -93,6 +93,25 @@ TEST(Estimators, NoFlipsAtTheTsPresetRadius) {
   FAIL() << "no slab t2";
 }
 
+// At the TS preset radius the finer scales would be σ 0.6 and 0.42, which see little beyond the
+// face neighbours; since session 21 they go no finer than 0.7 (MultiScaleEstimator::min_sigma).
+// Before, the 1-voxel plate's rim voxels took the rim's direction (14.4° mean over the plate,
+// 0.6° since) and these rods flipped 12 voxels (none since).
+TEST(Estimators, TheTsPresetTakesThePlateNormalAndFlipsNoRod) {
+  const ErrorStats plate = stats_for(NormalMethod::best, "plate 24x24x1", nullptr, 1.7);
+  EXPECT_LE(plate.mean, 1.0);
+  std::vector<TruthShape> rods;
+  for (TruthShape& s : extra_shapes(false))
+    if (s.family == "rod") rods.push_back(std::move(s));
+  ASSERT_EQ(rods.size(), 4u);
+  const NormalMethod best[] = {NormalMethod::best};
+  const std::vector<EvaluationRow> rows = evaluate(rods, best, 1.7);
+  ASSERT_EQ(rows.size(), 1u);
+  std::printf("default on the extra rods at r = 1.7: mean %.2f, flips %zu\n", rows[0].raw.mean,
+              rows[0].raw.flips);
+  EXPECT_EQ(rows[0].raw.flips, 0u);
+}
+
 // Beyond the default radius the orientation ball reaches across a bowl's wall: a voxel that
 // touches the air inside the bowl only at a corner once took the outer side (here 1 to 16
 // flips with the plane fits at r = 5 and 8; one in eval's whole bowl set with `default`).

@@ -569,8 +569,12 @@ class MultiScaleEstimator : public Estimator {
     std::vector<double> noise_deg;          // per scale
     for (double ratio : {0.5, 0.7, 1.0}) {  // finest first
       // The finer scales are there to resolve voxel-sized features: beyond the default radius
-      // they stay where they are at it (σ 0.89 and 1.24) instead of growing with r.
-      const double sigma = ratio == 1.0 ? largest : ratio * std::min(largest, default_radius / 2);
+      // they stay where they are at it (σ 0.89 and 1.24) instead of growing with r, and below
+      // it they go no finer than min_sigma (nor past r/2).
+      const double sigma =
+          ratio == 1.0
+              ? largest
+              : std::min(largest, std::max(min_sigma, ratio * std::min(largest, default_radius / 2)));
       scales_.push_back(
           std::make_unique<MomentScale>(surface, bits_, sigma, radius, summation, voxels, threads));
       sigmas_.push_back(sigma);
@@ -756,6 +760,20 @@ class MultiScaleEstimator : public Estimator {
 
   static constexpr double default_radius = 3.54;  // NormalOptions' default
   static constexpr double noise_at_sigma = 4.5;   // degrees at σ = 1
+  // The finest a scale goes (the TS preset's r = 1.7 would take σ 0.6 and 0.42). Below about 0.7
+  // a Gaussian weighs the face neighbours at under a third of the voxel (e^(−1/2σ²): 0.25 at
+  // 0.6, 0.06 at 0.42) and sees little else: in a voxel that touches the air only across an edge
+  // or a corner its first moment is next to nothing and its covariance all but isotropic, so
+  // the two finest scales gave arbitrary axes that agreed with each other. Measured (session 21,
+  // r = 1.7): the 1-voxel plate 14.4° → 0.6° (its rim voxels took the rim's direction), flips on
+  // `eval --extra`'s cylinders, cones and rods 22, 13, 12 → 10, 7, 0 (rods 8.47 → 6.74°), on the
+  // shared meshes 81 → 68 and the held-out ones 261 → 202 and 169 → 153, seed 1's one flip on a
+  // superellipsoid gone; but the smooth shapes 0.01–0.02° worse (spheres 1.227 → 1.238°) and the
+  // meshes' RA2 excess 5.148 → 5.162, 6.800 → 6.789 and 5.373 → 5.460. At r = 2.5 (σ 0.625 →
+  // 0.7) every family is better but cylinders (spheres 0.883 → 0.859°, ellipsoids 1.520 →
+  // 1.476°, plates 14.4 → 0.6°, rods 4.95 → 4.72°; cylinders 2.53 → 2.60°), the meshes 5.110 →
+  // 5.104. From r = 2.8 up nothing changes.
+  static constexpr double min_sigma = 0.7;
   static constexpr double kappa = 1.25;
   const OccupancyBits bits_;
   std::vector<std::unique_ptr<MomentScale>> scales_;

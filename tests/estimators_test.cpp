@@ -77,10 +77,11 @@ TEST(Estimators, NoFlipsAtTheTsPresetRadius) {
     EXPECT_LE(best.mean, 5.0);
   }
   EXPECT_EQ(stats_for(NormalMethod::pca, "sphere R10", nullptr, 1.7).flips, 0u);
-  // There the finest scale (σ = 0.42) weighs little but the 26 neighbours: in a wall 2 voxels
-  // thick its first moment is next to nothing, and its covariance, though with no clear thin
-  // direction, holds the wall's plane. A first version of session 21's rule for acute edges
-  // (MomentScale::normal_from) took the moment there too: this slab 0.11° → 0.68°.
+  // There the finest scales once were σ 0.6 and 0.42, which weigh little but the 26 neighbours:
+  // in a wall 2 voxels thick their first moment is next to nothing, and their covariance, though
+  // with no clear thin direction, holds the wall's plane. Session 21's rule for acute edges
+  // (MomentScale::normal_from) takes the moment there; with those scales this slab measured 0.68°
+  // (3.26° with the rule as it is and no floor on the scales), 0.12° with the floor.
   NormalOptions ts;
   ts.radius = 1.7;
   for (const TruthShape& s : standard_shapes(false)) {
@@ -96,7 +97,9 @@ TEST(Estimators, NoFlipsAtTheTsPresetRadius) {
 // At the TS preset radius the finer scales would be σ 0.6 and 0.42, which see little beyond the
 // face neighbours; since session 21 they go no finer than 0.7 (MultiScaleEstimator::min_sigma).
 // Before, the 1-voxel plate's rim voxels took the rim's direction (14.4° mean over the plate,
-// 0.6° since) and these rods flipped 12 voxels (none since).
+// 0.6° since) and these rods flipped 12 voxels (none since). The extra set's cylinders and cones
+// flipped 35 rim voxels; 17 with the floor while the rule for acute edges still left out the
+// scales where the moment has no share, 3 since.
 TEST(Estimators, TheTsPresetTakesThePlateNormalAndFlipsNoRod) {
   const ErrorStats plate = stats_for(NormalMethod::best, "plate 24x24x1", nullptr, 1.7);
   EXPECT_LE(plate.mean, 1.0);
@@ -110,6 +113,13 @@ TEST(Estimators, TheTsPresetTakesThePlateNormalAndFlipsNoRod) {
   std::printf("default on the extra rods at r = 1.7: mean %.2f, flips %zu\n", rows[0].raw.mean,
               rows[0].raw.flips);
   EXPECT_EQ(rows[0].raw.flips, 0u);
+  std::vector<TruthShape> rims;
+  for (TruthShape& s : extra_shapes(false))
+    if (s.family == "cylinder" || s.family == "cone") rims.push_back(std::move(s));
+  std::size_t flips = 0;
+  for (const EvaluationRow& r : evaluate(rims, best, 1.7)) flips += r.raw.flips;
+  std::printf("default on the extra cylinders and cones at r = 1.7: %zu flips\n", flips);
+  EXPECT_LE(flips, 3u);
 }
 
 // Beyond the default radius the orientation ball reaches across a bowl's wall: a voxel that

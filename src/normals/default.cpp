@@ -473,20 +473,21 @@ class MomentScale {
     // each other) and its axis is more than 60° from the first moment's, the neighbourhood is not
     // a thin part the voxel lies on but an acute edge (a wedge whose axis runs across it, from
     // one face to the other) or a rod (whose axis is any direction of its cross-section): the
-    // first moment alone, where it has a share at all (with none, as at the finest scale of the
-    // TS preset in a wall 2 voxels thick, it is next to nothing and the axis still holds the
-    // wall's plane: taking the moment there too, that slab measured 0.11° → 0.68°). Until
-    // session 21 the axis entered there too, and where it fell on the other side of the moment
-    // it was taken alone: on cones whose base rim is acute, rim voxels faced up to 143° from the
-    // nearest face (Estimators.DefaultTakesNoAxisAcrossAnAcuteEdge). Measured (session 21):
-    // flips on the shared meshes 78 → 72, on the held-out ones 195 → 181 and 137 → 121, their
-    // RA2 excess 5.283 the same, 7.334 → 7.340 and 6.213 → 6.215; the evaluation's shapes
-    // within 0.005° on every family, seeds 1–7 (no flips) and r = 1.7, 5 and 8 (cube corners
-    // at r = 5 2.37° → 1.53°, edges at r = 8 0.40° → 0.34°); rods 1.5–3 voxels in radius
-    // 4.98° → 4.79° (a throwaway driver's; on `voxnorm eval --extra`, the standard placement and
-    // seeds 1–3: no flips on the cones, 6, 0, 2 and 5 before; rods 4.44–4.79° → 4.16–4.62°). The
-    // orientation's neighbours are gathered only past this point.
-    if (blend > 0 && smallest > no_thin_direction * middle && std::abs(dot(axis, mass_normal)) < 0.5)
+    // first moment alone. Until session 21 the axis entered there too, and where it fell on the
+    // other side of the moment it was taken alone: on cones whose base rim is acute, rim voxels
+    // faced up to 143° from the nearest face (Estimators.DefaultTakesNoAxisAcrossAnAcuteEdge).
+    // Measured (session 21): flips on the shared meshes 78 → 72, on the held-out ones 195 → 181
+    // and 137 → 120, their RA2 excess 5.283 → 5.285, 7.334 → 7.342 and 6.213 → 6.221; the
+    // evaluation's shapes within 0.005° on every family and seeds 1–7 (no flips); at r = 5 cube
+    // corners 2.37° → 1.53°, at r = 8 cube edges 0.40° → 0.34°; on `voxnorm eval --extra`
+    // (standard placement and seeds 1–3) no flips on the cones (6, 0, 2 and 5 before). Before the
+    // scales had a floor (MultiScaleEstimator::min_sigma) the rule had to leave out the scales
+    // where the moment has no share in the blend: at σ 0.42 it is next to nothing, and the TS
+    // preset's 2-voxel slab went 0.11° → 0.68° (3.26° with the floor removed now). With the floor
+    // that condition only cost flips at r = 1.7: `eval --extra`'s cylinders and cones 10 and 7
+    // with it, 1 and 2 without. The orientation's neighbours are gathered only past this point.
+    if (!(mass_normal == Vec3{0, 0, 0}) && smallest > no_thin_direction * middle &&
+        std::abs(dot(axis, mass_normal)) < 0.5)
       return mass_normal;
     // The sign: where the air the voxel touches lies on one side of the plane, clearly along its
     // normal, that side (side_of_neighbours), never the mass moment's: on a shell a few voxels
@@ -765,14 +766,15 @@ class MultiScaleEstimator : public Estimator {
   // 0.6, 0.06 at 0.42) and sees little else: in a voxel that touches the air only across an edge
   // or a corner its first moment is next to nothing and its covariance all but isotropic, so
   // the two finest scales gave arbitrary axes that agreed with each other. Measured (session 21,
-  // r = 1.7): the 1-voxel plate 14.4° → 0.6° (its rim voxels took the rim's direction), flips on
-  // `eval --extra`'s cylinders, cones and rods 22, 13, 12 → 10, 7, 0 (rods 8.47 → 6.74°), on the
-  // shared meshes 81 → 68 and the held-out ones 261 → 202 and 169 → 153, seed 1's one flip on a
+  // r = 1.7, with MomentScale::normal_from's rule for acute edges as it is now): the 1-voxel
+  // plate 14.4° → 0.6° (its rim voxels took the rim's direction), flips on `eval --extra`'s
+  // cylinders, cones and rods 22, 13, 12 → 1, 2, 0 (rods 8.47 → 6.70°), on the shared meshes
+  // 81 → 63 and the held-out ones 261 → 190 and 169 → 116, seed 1's one flip on a
   // superellipsoid gone; but the smooth shapes 0.01–0.02° worse (spheres 1.227 → 1.238°) and the
-  // meshes' RA2 excess 5.148 → 5.162, 6.800 → 6.789 and 5.373 → 5.460. At r = 2.5 (σ 0.625 →
-  // 0.7) every family is better but cylinders (spheres 0.883 → 0.859°, ellipsoids 1.520 →
-  // 1.476°, plates 14.4 → 0.6°, rods 4.95 → 4.72°; cylinders 2.53 → 2.60°), the meshes 5.110 →
-  // 5.104. From r = 2.8 up nothing changes.
+  // meshes' RA2 excess 5.148 → 5.150, 6.800 → 6.794 and 5.373 → 5.452. At r = 2.5 (σ 0.625 →
+  // 0.7): spheres 0.883 → 0.859°, ellipsoids 1.520 → 1.476°, plates 14.4 → 0.6°, rods 4.95 →
+  // 4.68°, cylinders' and cones' flips 10 and 7 → 1 and 2, the meshes' excess 5.110 → 5.093,
+  // but cylinders 2.53 → 2.58°. From r = 2.8 up nothing changes.
   static constexpr double min_sigma = 0.7;
   static constexpr double kappa = 1.25;
   const OccupancyBits bits_;

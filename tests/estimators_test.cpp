@@ -264,7 +264,7 @@ TEST(Estimators, DefaultLeadsOnTheExtraFamilies) {
   const std::vector<EvaluationRow> rows = evaluate(extra_shapes(true), methods, 3.54);
   std::map<std::string, std::map<std::string, ErrorStats>> by;
   for (const EvaluationRow& r : rows) by[r.family][r.method] = r.raw;
-  for (const char* family : {"rounded-box", "cylinder", "cone", "rod"}) {
+  for (const char* family : {"rounded-box", "cylinder", "cone", "rod", "prism", "chamfered-box"}) {
     SCOPED_TRACE(family);
     ASSERT_TRUE(by.count(family));
     const ErrorStats& best = by[family]["default"];
@@ -272,6 +272,12 @@ TEST(Estimators, DefaultLeadsOnTheExtraFamilies) {
     EXPECT_EQ(best.flips, 0u);
     if (std::string(family) == "rod") {
       EXPECT_LE(best.mean, 5.0);
+      continue;
+    }
+    // The fast set's chamfered box: `default` 10.15°, `cubed` 10.19° (session 22), too close for
+    // a ranking to test; a bound instead. Next to its 45° edges every method blurs the faces.
+    if (std::string(family) == "chamfered-box") {
+      EXPECT_LE(best.mean, 10.5);
       continue;
     }
     for (const auto& [method, st] : by[family]) {

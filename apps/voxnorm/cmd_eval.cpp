@@ -60,8 +60,9 @@ void print_markdown(const std::vector<EvaluationRow>& rows, const EvalArgs& a, c
       << "tilted slabs (discs of radius 14 and thickness 2-8, the rim left out)";
   if (a.extra)
     out << ";\nbeyond the accuracy issue's families (`--extra`), boxes with rounded edges, cylinders with\n"
-        << "flat caps, truncated cones (an acute and an obtuse rim) and rods of radius 1.5-3, truth = the\n"
-        << "gradient of the exact distance (at a sharp edge the nearer face's normal)";
+        << "flat caps, truncated cones (an acute and an obtuse rim), rods of radius 1.5-3, regular prisms\n"
+        << "(6-12 sides) and boxes with 45° chamfers on their edges, truth = the gradient of the exact\n"
+        << "distance (at a sharp edge the nearer face's normal)";
   if (!a.meshes.empty())
     out << ", and the closed meshes of `" << a.meshes << "` voxelized at " << a.resolution
         << " voxels on the longest axis, truth = nearest triangle's normal";
@@ -185,7 +186,8 @@ void add_eval(CLI::App& app, int& exit_code) {
       ->capture_default_str();
   cmd->add_flag("--fast", a->fast, "One small shape per family (seconds instead of a minute)");
   cmd->add_flag("--extra", a->extra,
-                "Also shape families outside the accuracy targets: rounded boxes, cylinders, cones, rods");
+                "Also shape families outside the accuracy targets: rounded boxes, cylinders, cones, rods, "
+                "prisms, chamfered boxes");
   cmd->add_option("--seed", a->seed,
                   "Seed of the shapes' random rotations and sub-voxel offsets: the same shapes, placed anew")
       ->capture_default_str();

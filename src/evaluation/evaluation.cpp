@@ -398,6 +398,44 @@ std::vector<TruthShape> extra_shapes(bool fast, std::uint32_t seed) {
     add("rod", "rod r" + number(r), 15 + r,
         [r](const Vec3& q) { return std::hypot(q[0], q[1], q[2] - std::clamp(q[2], -15.0, 15.0)) - r; });
   }
+  // Faceted solids, as low-poly meshes and the sloped armour of vehicle models are: convex
+  // polytopes, whose distance inside is that to the nearest face plane (so the largest of the
+  // planes' signed distances is exact where it counts). Regular n-gonal prisms (apothem a, 2h
+  // long): edges of 360°/n between the sides, right-angled rims at the caps; the last one's
+  // sides are 4.1 cells wide.
+  const std::vector<std::array<double, 3>> prisms =
+      fast ? std::vector<std::array<double, 3>>{{8, 8, 12}}
+           : std::vector<std::array<double, 3>>{{6, 8, 10}, {8, 8, 12}, {8, 12, 8}, {12, 14, 10}, {8, 5, 14}};
+  for (const auto& prism : prisms) {
+    const int sides = static_cast<int>(prism[0]);
+    const double a = prism[1], h = prism[2];
+    add("prism", std::to_string(sides) + "-gonal prism a" + number(a) + " h" + number(2 * h),
+        std::hypot(a / std::cos(M_PI / sides), h), [sides, a, h](const Vec3& q) {
+          double d = std::abs(q[2]) - h;
+          for (int k = 0; k < sides; ++k) {
+            const double t = 2 * M_PI * k / sides;
+            d = std::max(d, q[0] * std::cos(t) + q[1] * std::sin(t) - a);
+          }
+          return d;
+        });
+  }
+  // Boxes (half extents bx, by, bz) with their 12 edges chamfered at 45° (faces c·√2 wide) and
+  // their 8 corners cut by a plane across the three axes: edges of 45° and 35°.
+  const std::vector<std::array<double, 4>> chamfered =
+      fast ? std::vector<std::array<double, 4>>{{12, 9, 6, 3}}
+           : std::vector<std::array<double, 4>>{
+                 {12, 9, 6, 3}, {16, 12, 8, 5}, {10, 10, 10, 4}, {20, 10, 5, 2.5}, {14, 14, 7, 6}};
+  for (const auto& box : chamfered) {
+    const double bx = box[0], by = box[1], bz = box[2], c = box[3];
+    const std::string name =
+        "chamfered box " + number(bx) + "x" + number(by) + "x" + number(bz) + " c" + number(c);
+    add("chamfered-box", name, std::hypot(bx, by, bz), [bx, by, bz, c](const Vec3& q) {
+      const double x = std::abs(q[0]), y = std::abs(q[1]), z = std::abs(q[2]);
+      const double edge = std::sqrt(0.5), corner = std::sqrt(1.0 / 3);
+      return std::max({x - bx, y - by, z - bz, (x + y - (bx + by - c)) * edge, (x + z - (bx + bz - c)) * edge,
+                       (y + z - (by + bz - c)) * edge, (x + y + z - (bx + by + bz - 1.8 * c)) * corner});
+    });
+  }
   return shapes;
 }
 

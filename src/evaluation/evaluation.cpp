@@ -335,6 +335,13 @@ std::string number(double v) {  // as %g
   std::snprintf(buf, sizeof buf, "%g", v);
   return buf;
 }
+
+// A family's sizes: all of them, or with `fast` the one at fast_index.
+template <std::size_t N>
+std::vector<std::array<double, N>> sizes(bool fast, std::size_t fast_index,
+                                         std::vector<std::array<double, N>> all) {
+  return fast ? std::vector<std::array<double, N>>{all[fast_index]} : all;
+}
 }  // namespace
 
 std::vector<TruthShape> extra_shapes(bool fast, std::uint32_t seed) {
@@ -358,27 +365,25 @@ std::vector<TruthShape> extra_shapes(bool fast, std::uint32_t seed) {
       return g;
     }));
   };
+  // "<what> box AxBxC <tag><value>"
+  auto box_name = [](const std::string& what, const std::array<double, 4>& box, const std::string& tag) {
+    return what + " box " + number(box[0]) + "x" + number(box[1]) + "x" + number(box[2]) + " " + tag +
+           number(box[3]);
+  };
   // Boxes with edges rounded to a cylinder of radius r: the curvature jumps from 0 to 1/r.
-  const std::vector<std::array<double, 4>> boxes =
-      fast ? std::vector<std::array<double, 4>>{{10, 8, 6, 3}}
-           : std::vector<std::array<double, 4>>{
-                 {10, 8, 6, 3}, {14, 10, 8, 5}, {18, 14, 10, 8}, {8, 8, 8, 2}, {20, 12, 6, 4}};
-  for (const auto& box : boxes) {
+  for (const auto& box :
+       sizes<4>(fast, 0, {{10, 8, 6, 3}, {14, 10, 8, 5}, {18, 14, 10, 8}, {8, 8, 8, 2}, {20, 12, 6, 4}})) {
     // Named copies, not a structured binding: Clang 14 cannot capture bindings in a lambda.
     const double bx = box[0], by = box[1], bz = box[2], r = box[3];
-    const std::string name =
-        "rounded box " + number(bx) + "x" + number(by) + "x" + number(bz) + " r" + number(r);
-    add("rounded-box", name, std::hypot(bx, by, bz) + r, [bx, by, bz, r](const Vec3& q) {
-      const double dx = std::abs(q[0]) - bx, dy = std::abs(q[1]) - by, dz = std::abs(q[2]) - bz;
-      return std::hypot(std::max(dx, 0.0), std::max(dy, 0.0), std::max(dz, 0.0)) +
-             std::min(std::max({dx, dy, dz}), 0.0) - r;
-    });
+    add("rounded-box", box_name("rounded", box, "r"), std::hypot(bx, by, bz) + r,
+        [bx, by, bz, r](const Vec3& q) {
+          const double dx = std::abs(q[0]) - bx, dy = std::abs(q[1]) - by, dz = std::abs(q[2]) - bz;
+          return std::hypot(std::max(dx, 0.0), std::max(dy, 0.0), std::max(dz, 0.0)) +
+                 std::min(std::max({dx, dy, dz}), 0.0) - r;
+        });
   }
   // Cylinders of radius r, 2h long, with flat caps: right-angled rims.
-  const std::vector<std::array<double, 2>> cylinders =
-      fast ? std::vector<std::array<double, 2>>{{6, 10}}
-           : std::vector<std::array<double, 2>>{{6, 10}, {10, 6}, {16, 20}, {24, 8}};
-  for (const auto& cylinder : cylinders) {
+  for (const auto& cylinder : sizes<2>(fast, 0, {{6, 10}, {10, 6}, {16, 20}, {24, 8}})) {
     const double r = cylinder[0], h = cylinder[1];
     add("cylinder", "cylinder r" + number(r) + " h" + number(2 * h), std::hypot(r, h), [r, h](const Vec3& q) {
       const double across = std::hypot(q[0], q[1]) - r, along = std::abs(q[2]) - h;
@@ -403,10 +408,8 @@ std::vector<TruthShape> extra_shapes(bool fast, std::uint32_t seed) {
   // planes' signed distances is exact where it counts). Regular n-gonal prisms (apothem a, 2h
   // long): edges of 360°/n between the sides, right-angled rims at the caps; the last one's
   // sides are 4.1 cells wide.
-  const std::vector<std::array<double, 3>> prisms =
-      fast ? std::vector<std::array<double, 3>>{{8, 8, 12}}
-           : std::vector<std::array<double, 3>>{{6, 8, 10}, {8, 8, 12}, {8, 12, 8}, {12, 14, 10}, {8, 5, 14}};
-  for (const auto& prism : prisms) {
+  for (const auto& prism :
+       sizes<3>(fast, 1, {{6, 8, 10}, {8, 8, 12}, {8, 12, 8}, {12, 14, 10}, {8, 5, 14}})) {
     const int sides = static_cast<int>(prism[0]);
     const double a = prism[1], h = prism[2];
     add("prism", std::to_string(sides) + "-gonal prism a" + number(a) + " h" + number(2 * h),
@@ -421,20 +424,17 @@ std::vector<TruthShape> extra_shapes(bool fast, std::uint32_t seed) {
   }
   // Boxes (half extents bx, by, bz) with their 12 edges chamfered at 45° (faces c·√2 wide) and
   // their 8 corners cut by a plane across the three axes: edges of 45° and 35°.
-  const std::vector<std::array<double, 4>> chamfered =
-      fast ? std::vector<std::array<double, 4>>{{12, 9, 6, 3}}
-           : std::vector<std::array<double, 4>>{
-                 {12, 9, 6, 3}, {16, 12, 8, 5}, {10, 10, 10, 4}, {20, 10, 5, 2.5}, {14, 14, 7, 6}};
-  for (const auto& box : chamfered) {
+  for (const auto& box : sizes<4>(
+           fast, 0, {{12, 9, 6, 3}, {16, 12, 8, 5}, {10, 10, 10, 4}, {20, 10, 5, 2.5}, {14, 14, 7, 6}})) {
     const double bx = box[0], by = box[1], bz = box[2], c = box[3];
-    const std::string name =
-        "chamfered box " + number(bx) + "x" + number(by) + "x" + number(bz) + " c" + number(c);
-    add("chamfered-box", name, std::hypot(bx, by, bz), [bx, by, bz, c](const Vec3& q) {
-      const double x = std::abs(q[0]), y = std::abs(q[1]), z = std::abs(q[2]);
-      const double edge = std::sqrt(0.5), corner = std::sqrt(1.0 / 3);
-      return std::max({x - bx, y - by, z - bz, (x + y - (bx + by - c)) * edge, (x + z - (bx + bz - c)) * edge,
-                       (y + z - (by + bz - c)) * edge, (x + y + z - (bx + by + bz - 1.8 * c)) * corner});
-    });
+    add("chamfered-box", box_name("chamfered", box, "c"), std::hypot(bx, by, bz),
+        [bx, by, bz, c](const Vec3& q) {
+          const double x = std::abs(q[0]), y = std::abs(q[1]), z = std::abs(q[2]);
+          const double edge = std::sqrt(0.5), corner = std::sqrt(1.0 / 3);
+          return std::max({x - bx, y - by, z - bz, (x + y - (bx + by - c)) * edge,
+                           (x + z - (bx + bz - c)) * edge, (y + z - (by + bz - c)) * edge,
+                           (x + y + z - (bx + by + bz - 1.8 * c)) * corner});
+        });
   }
   return shapes;
 }

@@ -423,7 +423,9 @@ std::vector<TruthShape> extra_shapes(bool fast, std::uint32_t seed) {
         });
   }
   // Boxes (half extents bx, by, bz) with their 12 edges chamfered at 45° (faces c·√2 wide) and
-  // their 8 corners cut by a plane across the three axes: edges of 45° and 35°.
+  // their 8 corners cut by a plane across the three axes, 0.3·c inside the point where the three
+  // chamfers meet (x + y + z = bx + by + bz − 1.5·c), so each corner is a small triangle: edges of
+  // 45° (face to chamfer) and 35° (chamfer to corner).
   for (const auto& box : sizes<4>(
            fast, 0, {{12, 9, 6, 3}, {16, 12, 8, 5}, {10, 10, 10, 4}, {20, 10, 5, 2.5}, {14, 14, 7, 6}})) {
     const double bx = box[0], by = box[1], bz = box[2], c = box[3];

@@ -396,6 +396,35 @@ TEST(FeatureSmoothing, TakesOffTheLeanAlongTheCurvatureGradient) {
   EXPECT_LT(noise_turn / checked, 0.1 * expected);
 }
 
+// Below r = 2.8 the floor on the scales makes two of them equal (σ 0.7 twice at the TS preset's
+// r = 1.7). Until session 22 both were kept: they always agree, so where the largest scale
+// disagreed the second 0.7 was kept, with a disagreement of 0 against the first, and the
+// smoothing took those edge voxels for a flat face and left them alone. With one scale of each
+// σ the finest is kept there, as at the default radius, and its disagreement is the next
+// scale's.
+TEST(FeatureSmoothing, EdgeVoxelsAtTheTsPresetRadiusAreNotTakenForAFlatFace) {
+  std::size_t finest = 0, voxels = 0;
+  for (const TruthShape& shape : extra_shapes(true)) {
+    const Surface surface(shape.grid, ShellPolicy::shell26);
+    const auto& shell = surface.shell();
+    NormalOptions options;
+    options.radius = 1.7;
+    const auto estimator = detail::make_estimator(surface, options, shell);
+    std::vector<Vec3> first(shell.size());
+    std::vector<detail::FirstEstimate> estimates(shell.size());
+    estimator->estimate_all(shell, first.data(), estimates.data(), 1);
+    voxels += shell.size();
+    for (const auto& e : estimates) {
+      if (!e.finest) continue;
+      ++finest;
+      EXPECT_GT(e.disagreement, 0.0) << shape.name;
+    }
+  }
+  std::printf("voxels of the fast extra set that keep the finest scale at r = 1.7: %zu of %zu\n", finest,
+              voxels);
+  EXPECT_GT(finest, 0u);
+}
+
 // The lean model itself, apart from the curvature that feeds it: `default`'s first estimates of
 // the fast shape set, smoothed, with each voxel's curvature taken from the truth (half the
 // divergence of the true normal field at its centre) instead of from the normals or the moments.

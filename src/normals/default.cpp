@@ -576,6 +576,12 @@ class MultiScaleEstimator : public Estimator {
           ratio == 1.0
               ? largest
               : std::min(largest, std::max(min_sigma, ratio * std::min(largest, default_radius / 2)));
+      // Below r = 2.8 the floor makes scales equal (σ 0.7 twice at the TS preset's r = 1.7): one
+      // of them. Two equal scales always agree, so where the largest disagreed the second was
+      // kept with a disagreement of 0 against the first, which the smoothing takes for a flat
+      // face and leaves alone; with one, the finest is kept and smoothed, as at the default
+      // radius (and it is summed once).
+      if (!sigmas_.empty() && sigma == sigmas_.back()) continue;
       scales_.push_back(
           std::make_unique<MomentScale>(surface, bits_, sigma, radius, summation, voxels, threads));
       sigmas_.push_back(sigma);

@@ -181,6 +181,10 @@ TEST(Estimators, DefaultMeetsTheRequiredColumnOnEveryFamily) {
   EXPECT_LE(by_family["plate"].raw.max, 1.0);
   EXPECT_EQ(by_family["cube-face"].raw.max, 0.0);
   EXPECT_LE(by_family["cube-corner"].raw.max, 2.0);
+  // Since session 23 the finest scale is kept where the largest is off it by more than twice its
+  // allowance, even though the scale between agreed (MultiScaleEstimator::finish): cube
+  // edges 0.517 → 0.116°, bowls 1.504 → 1.498°. Guarded between on the edges.
+  EXPECT_LE(by_family["cube-edge"].raw.mean, 0.3);
 }
 
 // Where the air a voxel touches lies on both sides of the plane or in it (thin parts, rims,

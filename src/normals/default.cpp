@@ -560,7 +560,8 @@ class MomentScale {
 // part thinner than its ball it leans, disagrees with the finer scales, and a finer scale that
 // still sees one side is used. Two normals agree when their angle is within κ·(e_i + e_j),
 // where e(σ) = 4.5°/σ² is about the third quartile of a scale's own error on digitized spheres
-// (its voxel noise) and κ = 1.25.
+// (its voxel noise) and κ = 1.25. Where the next scale disagrees with the finest by more than
+// twice that (strong_disagreement_), the finest is kept even when the one between agreed with it.
 class MultiScaleEstimator : public Estimator {
  public:
   MultiScaleEstimator(const Surface& surface, double radius, Summation summation,
@@ -591,6 +592,10 @@ class MultiScaleEstimator : public Estimator {
     for (std::size_t i = 0; i < scales_.size(); ++i)
       for (std::size_t j = 0; j < scales_.size(); ++j)
         agreement_[i][j] = std::cos(std::min(90.0, kappa * (noise_deg[i] + noise_deg[j])) * M_PI / 180);
+    for (std::size_t k = 0; k < scales_.size(); ++k)
+      strong_disagreement_[k] =
+          std::cos(std::min(90.0, 2 * kappa * (noise_deg[0] + noise_deg[k])) * M_PI / 180);
+    finest_past_strong_disagreement_ = sigmas_.back() <= default_radius / 2;
     for (const auto& s : scales_)
       if (s->strategy() == Summation::direct) direct_[direct_count_++] = s.get();
     std::array<DirectSums::Scale, 3> direct_scales;
@@ -676,11 +681,32 @@ class MultiScaleEstimator : public Estimator {
       if (!agrees) break;
       chosen = k;
     }
-    // Where the finest scale is kept, the next one disagreed with it: the voxel is at an edge, a
-    // corner or a thin part, and its normal the noisiest of the three. Its disagreement is that
-    // one (not 0, which would tell the smoothing that every scale agreed, as on a flat face, and
-    // leave the normal as it is: so it was until session 13; the shared meshes' RA2 excess
-    // 5.47 → 5.32, the 29 held-out ones' 7.39 → 7.33 and 6.47 → 6.35, flips 418 → 419 in all).
+    // A scale between the finest and one that disagreed agrees with the finest within the noise
+    // of both, but its ball reaches toward whatever the larger one saw. Where that one is off the
+    // finest by more than twice its own allowance, which digitization noise on a smooth surface
+    // next to never gives (at r = 3.54 on `voxnorm eval`'s spheres, tori and capsules it kept the
+    // finest at no voxel more, on its ellipsoids and superellipsoids at one each, of 6620 and
+    // 26594), what it saw is a feature: an edge, a corner, a thin part, and the finest scale,
+    // which sees least of it, is kept (bowls 2 to 4 voxels thick: at 96 voxels more). Measured
+    // (session 23, `voxnorm eval`, standard placement): spheres, tori, ellipsoids, capsules and
+    // superellipsoids the same to 0.001°, bowls 1.504 → 1.498°, cube edges 0.517 → 0.116°, the
+    // shared meshes' RA2 excess 5.285 → 5.262 (held-out 7.342 → 7.256 and 6.221 → 6.144, flips
+    // 72, 181, 120 → 72, 180, 119); `eval --extra` prisms 7.52 → 7.44°, cylinders 2.97 → 2.95°,
+    // the rest within 0.02°; seeds 1–3 alike (cones there 5.05 → 5.00, 4.89 → 4.84, 5.09 →
+    // 5.19°). At 1.75 times the allowance the meshes gained more (5.223, 7.169, 6.099) and the
+    // smooth shapes lost up to 0.002°; at 2.5 the shared meshes lost (5.294). Beyond the default
+    // radius the largest scale, wider, is off the finest on smooth surfaces more often (at r = 5
+    // the rule fired on 0.36 % of the spheres' voxels, 0.7 % of ellipsoids'; spheres 0.646 →
+    // 0.677°, ellipsoids 1.252 → 1.301°; at r = 8 rods 4.57 → 5.56°): there it is not applied.
+    if (finest_past_strong_disagreement_ && chosen > 0 && chosen + 1 < scales_.size() &&
+        dot(n[chosen + 1], n[0]) < strong_disagreement_[chosen + 1])
+      chosen = 0;
+    // Where the finest scale is kept, a larger one disagreed with it: the voxel is at an edge, a
+    // corner or a thin part, and its normal the noisiest of the three. Its disagreement is the
+    // next scale's (not 0, which would tell the smoothing that every scale agreed, as on a flat
+    // face, and leave the normal as it is: so it was until session 13; the shared meshes' RA2
+    // excess 5.47 → 5.32, the 29 held-out ones' 7.39 → 7.33 and 6.47 → 6.35, flips 418 → 419 in
+    // all).
     estimate->finest = chosen == 0 && scales_.size() > 1;
     estimate->disagreement = 1 - dot(n[estimate->finest ? 1 : chosen], n[0]);
     lean_terms(*scales_[chosen], sigmas_[chosen], full_masses_[chosen], m[chosen], estimate);
@@ -790,7 +816,9 @@ class MultiScaleEstimator : public Estimator {
   std::optional<DirectSums> fused_;  // the directly summed scales together
   const Surface& surface_;
   std::array<std::array<double, 3>, 3> agreement_{};
-  std::vector<double> sigmas_, full_masses_;  // per scale, finest first: σ, MomentScale::full_mass
+  std::array<double, 3> strong_disagreement_{};   // per scale, with the finest: see finish
+  bool finest_past_strong_disagreement_ = false;  // up to the default radius, see finish
+  std::vector<double> sigmas_, full_masses_;      // per scale, finest first: σ, MomentScale::full_mass
 };
 
 std::vector<std::array<double, 10>> default_scale_moments(const Surface& surface,

@@ -117,6 +117,23 @@ TEST(NormalsCli, SameBytesWhateverTheThreadCount) {
   EXPECT_EQ(test::read_bytes(dir / "one.vxl"), test::read_bytes(dir / "all.vxl"));
 }
 
+// The radius is --range (the paper's and VXLSE's word) or --radius: the same option.
+TEST(NormalsCli, RadiusIsAnotherNameForRange) {
+  test::ScratchDir dir;
+  const auto model = write_example(dir);
+  ASSERT_EQ(
+      run_cli("normals " + q(model) + " -o " + q(dir / "range.vxl") + " --range 2", dir.path()).exit_code, 0);
+  ASSERT_EQ(
+      run_cli("normals " + q(model) + " -o " + q(dir / "radius.vxl") + " --radius 2", dir.path()).exit_code,
+      0);
+  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "default.vxl"), dir.path()).exit_code, 0);
+  EXPECT_EQ(test::read_bytes(dir / "range.vxl"), test::read_bytes(dir / "radius.vxl"));
+  EXPECT_NE(test::read_bytes(dir / "range.vxl"), test::read_bytes(dir / "default.vxl"));
+  EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --radius 0", dir.path()).exit_code,
+            1);
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.vxl"));
+}
+
 // The tangent method summed for the whole grid by FFT gives the direct sums' normals (the same
 // bytes here), also on several threads; --summation is checked like the other options.
 TEST(NormalsCli, TangentSummationFftGivesTheDirectBytes) {

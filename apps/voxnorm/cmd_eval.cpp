@@ -177,7 +177,7 @@ void add_eval(CLI::App& app, int& exit_code) {
       "eval", "Accuracy benchmark: degrees against ground truth, per method and shape family");
   auto a = std::make_shared<EvalArgs>();
   cmd->add_option("--methods", a->methods, "Comma-separated methods (default: all)");
-  cmd->add_option("--range", a->range, "Neighbourhood radius in voxels")
+  cmd->add_option("--range,--radius", a->range, "Neighbourhood radius in voxels")
       ->check(CLI::Range(1.0, 16.0))
       ->capture_default_str();
   cmd->add_option("--meshes", a->meshes, "Folder of closed .off meshes to voxelize as extra ground truth");

@@ -174,7 +174,7 @@ void add_normals(CLI::App& app, int& exit_code) {
   cmd->add_option("--method", a->method, "Estimator")
       ->check(CLI::IsMember(method_names))
       ->capture_default_str();
-  cmd->add_option("--range", a->range, "Neighbourhood radius in voxels (TS preset 1.7)")
+  cmd->add_option("--range,--radius", a->range, "Neighbourhood radius in voxels (TS preset 1.7)")
       ->check(CLI::Range(1.0, 128.0))
       ->capture_default_str();
   cmd->add_option("--game", a->game, "Normal table: auto keeps each section's own; ts or ra2 sets it")

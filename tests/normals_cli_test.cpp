@@ -117,7 +117,7 @@ TEST(NormalsCli, SameBytesWhateverTheThreadCount) {
   EXPECT_EQ(test::read_bytes(dir / "one.vxl"), test::read_bytes(dir / "all.vxl"));
 }
 
-// The radius is --range (the paper's and VXLSE's word) or --radius: the same option.
+// The radius is --range (the paper's word) or --radius: the same option.
 TEST(NormalsCli, RadiusIsAnotherNameForRange) {
   test::ScratchDir dir;
   const auto model = write_example(dir);

@@ -560,7 +560,7 @@ class MomentScale {
 // part thinner than its ball it leans, disagrees with the finer scales, and a finer scale that
 // still sees one side is used. Two normals agree when their angle is within κ·(e_i + e_j),
 // where e(σ) = 4.5°/σ² is about the third quartile of a scale's own error on digitized spheres
-// (its voxel noise) and κ = 1.25. Where the next scale disagrees with the finest by more than
+// (its voxel noise) and κ = 1.25. Where the scale that disagreed is off the finest by more than
 // twice that (strong_disagreement_), the finest is kept even when the one between agreed with it.
 class MultiScaleEstimator : public Estimator {
  public:

@@ -15,6 +15,14 @@ using test::run_cli;
 
 using test::write_example;
 
+// The bytes `normals` writes for `model` with `options`, to dir / name (none if it failed).
+std::vector<std::uint8_t> normals_output(const test::ScratchDir& dir, const std::filesystem::path& model,
+                                         const std::string& name, const std::string& options) {
+  const auto r = run_cli("normals " + q(model) + " -o " + q(dir / name) + options, dir.path());
+  EXPECT_EQ(r.exit_code, 0) << options << ": " << r.err;
+  return r.exit_code == 0 ? test::read_bytes(dir / name) : std::vector<std::uint8_t>{};
+}
+
 // `after` must equal `before` in every byte except normal bytes: rebuilding `before` with the
 // normal indices of `after` has to give exactly `after`'s bytes. Returns how many normals differ.
 std::size_t expect_only_normals_changed(const std::vector<std::uint8_t>& before_bytes,
@@ -108,30 +116,24 @@ TEST(NormalsCli, AFolderInputCoversEveryModelBelowIt) {
 TEST(NormalsCli, SameBytesWhateverTheThreadCount) {
   test::ScratchDir dir;
   const auto model = write_example(dir);
-  ASSERT_EQ(
-      run_cli("normals " + q(model) + " -o " + q(dir / "one.vxl") + " --threads 1", dir.path()).exit_code, 0);
-  ASSERT_EQ(
-      run_cli("normals " + q(model) + " -o " + q(dir / "two.vxl") + " --threads 2", dir.path()).exit_code, 0);
-  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "all.vxl"), dir.path()).exit_code, 0);
-  EXPECT_EQ(test::read_bytes(dir / "one.vxl"), test::read_bytes(dir / "two.vxl"));
-  EXPECT_EQ(test::read_bytes(dir / "one.vxl"), test::read_bytes(dir / "all.vxl"));
+  const auto one = normals_output(dir, model, "one.vxl", " --threads 1");
+  ASSERT_FALSE(one.empty());
+  EXPECT_EQ(one, normals_output(dir, model, "two.vxl", " --threads 2"));
+  EXPECT_EQ(one, normals_output(dir, model, "all.vxl", ""));
 }
 
 // The radius is --range (the paper's word) or --radius: the same option.
 TEST(NormalsCli, RadiusIsAnotherNameForRange) {
   test::ScratchDir dir;
   const auto model = write_example(dir);
-  ASSERT_EQ(
-      run_cli("normals " + q(model) + " -o " + q(dir / "range.vxl") + " --range 2", dir.path()).exit_code, 0);
-  ASSERT_EQ(
-      run_cli("normals " + q(model) + " -o " + q(dir / "radius.vxl") + " --radius 2", dir.path()).exit_code,
-      0);
-  ASSERT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "default.vxl"), dir.path()).exit_code, 0);
-  EXPECT_EQ(test::read_bytes(dir / "range.vxl"), test::read_bytes(dir / "radius.vxl"));
-  EXPECT_NE(test::read_bytes(dir / "range.vxl"), test::read_bytes(dir / "default.vxl"));
+  // Checked as --range is: a radius below 1 is bad usage, and nothing is written.
   EXPECT_EQ(run_cli("normals " + q(model) + " -o " + q(dir / "x.vxl") + " --radius 0", dir.path()).exit_code,
             1);
   EXPECT_FALSE(std::filesystem::exists(dir / "x.vxl"));
+  const auto range = normals_output(dir, model, "range.vxl", " --range 2");
+  ASSERT_FALSE(range.empty());
+  EXPECT_EQ(range, normals_output(dir, model, "radius.vxl", " --radius 2"));
+  EXPECT_NE(range, normals_output(dir, model, "default.vxl", ""));  // the radius did change something
 }
 
 // The tangent method summed for the whole grid by FFT gives the direct sums' normals (the same

@@ -43,8 +43,8 @@ struct Scratch {
 // normal.
 struct FirstEstimate {
   // 1 − cos between the normal and the estimate at the finest scale or, where the finest
-  // scale's normal is the one kept (`finest`: the next scale disagrees with it), between that
-  // and the next scale's (0 for one-scale methods).
+  // scale's normal is the one kept (`finest`: a larger scale disagrees with it; see
+  // MultiScaleEstimator::finish), between that and the next scale's (0 for one-scale methods).
   double disagreement = 0;
   // The surface's mean curvature (1/voxels, > 0 where convex) from the smoothed occupancy around
   // the voxel, and how far the normal leans per unit of that curvature's gradient along the
